@@ -1,0 +1,5 @@
+//! Boundaries: solid walls (top and bottom), periodicity in x, and the body-force schedule.
+
+pub mod body_force;
+pub mod periodic;
+pub mod walls;

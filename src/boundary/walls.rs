@@ -1,0 +1,146 @@
+//! Solid walls at y = 0 and y = H. Two treatments, chosen by the case key `walls.model`:
+//!
+//! **`mirror` (default): mirror (ghost) particles**, the "virtual particles of type II" of
+//! Liu & Liu (2003, the paper's ref. [21]) after Libersky et al. (1993). A fluid particle a
+//! within the support 2h of a wall interacts, in addition to its fluid neighbours, with the
+//! mirror images b' of the fluid particles b near it: b' sits at (x_b, −y_b) (bottom wall) or
+//! (x_b, 2H − y_b) (top wall) with b's mass and density and
+//!
+//! * pressure p_b' = p_b + ρ_b g_y (y_b' − y_b) (mirror plus the hydrostatic change, so the
+//!   pressure gradient normal to the wall balances g_y) — this keeps fluid out;
+//! * in the continuity equation (9) the reflected velocity (u_x, −u_y): impermeable wall;
+//! * in the viscous term of Eq. (12) the no-slip velocity −u, so that u = 0 on the wall;
+//! * in Eq. (13) the factor `cohesion.with_walls` (1 by default), so that a particle next to
+//!   a wall sees the same balanced neighbourhood as in the bulk.
+//!
+//! The images move with the fluid, so a fluid row sliding along the wall always sees the same
+//! image row: the wall is perfectly smooth. At rest on the initial lattice the images are
+//! exactly where wall particles would be.
+//!
+//! **`particles`: fixed wall particles** with the generalized wall boundary condition of
+//! Adami, Hu & Adams (2012, JCP 231, 7057), physics.md §2.4 Option 2, on `walls.rows` lattice
+//! rows at y = −(k−½)dx and H + (k−½)dx. Every step each wall particle w takes from its fluid
+//! neighbours f: p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, ρ_w = ρ0 + p_w/c²,
+//! and the ghost velocity 2u_w − ũ_w, ũ_w = Σ_f u_f W_wf / Σ_f W_wf, for the viscous term; the
+//! continuity equation uses the actual wall velocity (zero). With the paper's h = dx this wall
+//! is corrugated for a fluid row sliding over it: its density, and so its pressure, oscillates
+//! with the wall lattice, and the `demo` case diverges at t ≈ 0.09 s (see the README); it is
+//! kept for comparison.
+
+use crate::fluid::{eos, FluidModel};
+use crate::neighbors::CellGrid;
+use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Wall treatment (case key `walls.model`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WallModel {
+    /// Mirror images of the fluid (default).
+    Mirror,
+    /// Fixed wall particles with the Adami et al. (2012) boundary condition.
+    Particles,
+}
+
+/// Mirror walls at y = 0 and y = `height`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MirrorWalls {
+    /// H [m].
+    pub height: f64,
+    /// g_y [m/s²] for the hydrostatic correction of the image pressure.
+    pub g_y: f64,
+    /// Factor on Eq. (13) for image partners (1 or 0).
+    pub cohesion: f64,
+}
+
+/// Per-particle boundary state written by [`update_wall_states`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WallState {
+    pub p: f64,
+    pub rho: f64,
+    pub visc_vx: f64,
+    pub visc_vy: f64,
+}
+
+/// Updates the pressure, density and viscous (ghost) velocity of every wall particle from the
+/// fluid around it, and the viscous velocity of fluid particles (their own velocity).
+/// `g` is the body force [m/s²] at the current time; `buf` is scratch space.
+pub fn update_wall_states(
+    m: &FluidModel,
+    grid: &CellGrid,
+    p: &mut Particles,
+    g: (f64, f64),
+    buf: &mut Vec<WallState>,
+) {
+    buf.resize(p.len(), WallState::default());
+    {
+        let p = &*p;
+        let k = &m.kernel;
+        buf.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(a, o)| {
+                if p.kind[a] != Kind::Wall {
+                    *o = WallState {
+                        p: p.p[a],
+                        rho: p.rho[a],
+                        visc_vx: p.vx[a],
+                        visc_vy: p.vy[a],
+                    };
+                    return;
+                }
+                let (mut sw, mut spw, mut srx, mut sry, mut sux, mut suy) =
+                    (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+                grid.for_each_neighbor(a, &p.x, &p.y, |b, dx, dy, r2| {
+                    if p.kind[b] != Kind::Fluid {
+                        return;
+                    }
+                    let w = k.w(r2.sqrt());
+                    sw += w;
+                    spw += p.p[b] * w;
+                    srx += p.rho[b] * dx * w;
+                    sry += p.rho[b] * dy * w;
+                    sux += p.vx[b] * w;
+                    suy += p.vy[b] * w;
+                });
+                let (uwx, uwy) = (p.vx[a], p.vy[a]);
+                *o = if sw > 0.0 {
+                    let pw = (spw + g.0 * srx + g.1 * sry) / sw;
+                    WallState {
+                        p: pw,
+                        rho: eos::density(pw, m.rho0, m.c2),
+                        visc_vx: 2.0 * uwx - sux / sw,
+                        visc_vy: 2.0 * uwy - suy / sw,
+                    }
+                } else {
+                    WallState {
+                        p: 0.0,
+                        rho: m.rho0,
+                        visc_vx: uwx,
+                        visc_vy: uwy,
+                    }
+                };
+            });
+    }
+    let b = &*buf;
+    (
+        &mut p.p,
+        &mut p.rho,
+        &mut p.visc_vx,
+        &mut p.visc_vy,
+        &p.kind,
+    )
+        .into_par_iter()
+        .enumerate()
+        .with_min_len(4096)
+        .for_each(|(i, (pp, rho, vx, vy, kind))| {
+            let s = b[i];
+            if *kind == Kind::Wall {
+                *pp = s.p;
+                *rho = s.rho;
+            }
+            *vx = s.visc_vx;
+            *vy = s.visc_vy;
+        });
+}

@@ -1,0 +1,38 @@
+//! fibersph: SPH–EBG simulation of flexible fibers in viscous channel flow, after Yang, Liu &
+//! Peng, Phys. Rev. E 90, 063011 (2014).
+//!
+//! Where the equations live:
+//!
+//! | equation | module |
+//! |---|---|
+//! | Eq. (2) body-force ramp | [`boundary::body_force`] |
+//! | Eq. (5) cubic-spline kernel | [`kernel`] |
+//! | Eq. (9) continuity | [`fluid::continuity`] |
+//! | Eq. (11) equation of state | [`fluid::eos`] |
+//! | Eq. (12) pressure and viscous terms | [`fluid::momentum`] |
+//! | Eq. (13) interparticle force | [`fluid::cohesion`] |
+//! | walls (Adami et al. 2012) | [`boundary::walls`] |
+//! | periodic x | [`boundary::periodic`], [`neighbors`] |
+//! | time stepping, dt criteria | [`integrate`], [`sim`] |
+//!
+//! The library never prints: it logs through `tracing` and reports progress through a
+//! callback; the binary sets up logging and the progress bar.
+
+pub mod bench;
+pub mod boundary;
+pub mod case;
+pub mod error;
+pub mod fluid;
+pub mod integrate;
+pub mod kernel;
+pub mod neighbors;
+pub mod output;
+pub mod particles;
+pub mod run;
+pub mod sim;
+pub mod validate;
+
+pub use error::{Divergence, Error};
+
+/// The crate version.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

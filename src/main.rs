@@ -1,0 +1,394 @@
+//! The `fibersph` command line (design.md §1). A thin layer over the library: argument
+//! parsing, logging, the progress bar and exit codes (0 success, 1 bad input or I/O error or
+//! failed validation, 2 command-line usage error, 3 diverged simulation).
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use fibersph::case::{self, LoadedCase};
+use fibersph::output::runinfo;
+use fibersph::run::{self, Progress, RunConfig};
+use fibersph::{bench, validate, Error};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::{Mutex, OnceLock};
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "fibersph", version, about = "SPH–EBG simulation of flexible fibers in viscous channel flow")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case (a TOML file or a built-in case name; default: the built-in `demo`).
+    Run {
+        case: Option<String>,
+        /// Output directory (default runs/<case>-<UTC timestamp>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a case key, e.g. --set time.t_end=0.2 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// List the built-in cases, or print one as TOML (`cases show NAME`).
+    Cases {
+        #[command(subcommand)]
+        action: Option<CasesAction>,
+    },
+    /// Validate a case and print derived quantities without running it.
+    Check {
+        case: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Throughput on the reference workload, in particle updates per second.
+    Bench {
+        /// Timed steps per measurement.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        /// Thread counts to measure (repeatable; default 1 and 2).
+        #[arg(long)]
+        threads: Vec<usize>,
+        /// Repetitions of each measurement (the median is reported).
+        #[arg(long, default_value_t = 1)]
+        repeat: usize,
+        /// Overrides on the reference workload, e.g. --set cohesion.enabled=false.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a validation case and compare it with its reference.
+    Validate {
+        #[command(subcommand)]
+        which: ValidateCase,
+    },
+}
+
+#[derive(Subcommand)]
+enum CasesAction {
+    /// Print a built-in case as TOML, with every key documented.
+    Show { name: String },
+}
+
+#[derive(Subcommand)]
+enum ValidateCase {
+    /// Transient Poiseuille flow (Morris et al. 1997) against the series solution.
+    Poiseuille {
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Allowed L2 error of the binned profile, as a fraction of the steady centreline
+        /// velocity.
+        #[arg(long, default_value_t = 0.05)]
+        tolerance: f64,
+    },
+}
+
+/// The progress bar, when one is shown, so that log lines print above it.
+static BAR: OnceLock<Mutex<Option<ProgressBar>>> = OnceLock::new();
+
+struct LogWriter(Vec<u8>);
+
+impl std::io::Write for LogWriter {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Drop for LogWriter {
+    fn drop(&mut self) {
+        let text = String::from_utf8_lossy(&self.0);
+        let text = text.trim_end_matches('\n');
+        let guard = BAR.get().and_then(|m| m.lock().ok());
+        match guard.as_ref().and_then(|g| g.as_ref()) {
+            Some(bar) if !bar.is_hidden() => bar.println(text),
+            _ => eprintln!("{text}"),
+        }
+    }
+}
+
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("FIBERSPH_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_target(false)
+        .with_ansi(std::io::stderr().is_terminal())
+        .with_writer(|| LogWriter(Vec::new()))
+        .init();
+}
+
+fn set_threads(threads: Option<usize>) -> Result<usize> {
+    if let Some(n) = threads {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("setting up the thread pool")?;
+    }
+    Ok(rayon::current_num_threads())
+}
+
+fn load(spec: &str, set: &[String]) -> Result<LoadedCase> {
+    Ok(case::load(spec, set)?)
+}
+
+fn new_bar(t_end: f64) -> ProgressBar {
+    let bar = if std::io::stderr().is_terminal() {
+        ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30.cyan/blue} {percent:>3}% {msg} ETA {eta}")
+            .expect("valid template"),
+    );
+    let _ = t_end;
+    *BAR.get_or_init(|| Mutex::new(None)).lock().expect("bar lock") = Some(bar.clone());
+    bar
+}
+
+/// Progress reporting: a bar on a terminal, otherwise one log line per output interval.
+struct Reporter {
+    bar: ProgressBar,
+    start: Instant,
+    last_draw: Instant,
+}
+
+impl Reporter {
+    fn new(t_end: f64) -> Self {
+        Self {
+            bar: new_bar(t_end),
+            start: Instant::now(),
+            last_draw: Instant::now(),
+        }
+    }
+
+    fn update(&mut self, p: &Progress) {
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let sps = p.step as f64 / elapsed.max(1e-9);
+        if self.bar.is_hidden() {
+            if let Some(s) = &p.sample {
+                tracing::info!(
+                    "t = {:.5} s  step {}  dt = {:.3e} s ({})  u_mean = {:.4e} m/s  {:.0} steps/s",
+                    s.t,
+                    p.step,
+                    p.dt,
+                    p.dt_limit.name(),
+                    s.u_mean,
+                    sps
+                );
+            }
+            return;
+        }
+        if self.last_draw.elapsed().as_millis() < 100 {
+            return;
+        }
+        self.last_draw = Instant::now();
+        self.bar
+            .set_position(((p.t / p.t_end) * 1000.0).clamp(0.0, 1000.0) as u64);
+        self.bar.set_message(format!(
+            "t = {:.5}/{} s  dt = {:.2e} s ({})  {:.0} steps/s",
+            p.t,
+            p.t_end,
+            p.dt,
+            p.dt_limit.name(),
+            sps
+        ));
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+fn cmd_run(spec: Option<String>, out: Option<PathBuf>, set: Vec<String>, threads: Option<usize>) -> Result<i32> {
+    let spec = spec.unwrap_or_else(|| "demo".to_string());
+    let loaded = load(&spec, &set)?;
+    let threads = set_threads(threads)?;
+    let case = loaded.case;
+    let name = if case.name.is_empty() { "case".to_string() } else { case.name.clone() };
+    let out_dir = out.unwrap_or_else(|| {
+        let stamp = runinfo::now_utc().replace(['-', ':'], "");
+        PathBuf::from("runs").join(format!("{name}-{stamp}"))
+    });
+    tracing::info!(
+        "running {} with {} thread(s) into {}",
+        loaded.source_name,
+        threads,
+        out_dir.display()
+    );
+    let mut rep = Reporter::new(case.time.t_end);
+    let result = run::run(
+        &case,
+        &RunConfig {
+            out_dir: out_dir.clone(),
+            threads,
+        },
+        &mut |p| rep.update(p),
+    );
+    rep.finish();
+    match result {
+        Ok(r) => {
+            tracing::info!(
+                "finished: t = {:.5} s, {} steps in {:.1} s ({:.3e} particle updates/s); u_mean = {:.5e} m/s; outputs in {}",
+                r.t,
+                r.steps,
+                r.wall_s,
+                r.particle_updates_per_s,
+                r.last.u_mean,
+                r.out_dir.display()
+            );
+            Ok(0)
+        }
+        Err(Error::Diverged(d)) => {
+            eprintln!("error: {d}");
+            eprintln!(
+                "what was written is valid: see {}/series.csv and the last snapshot in {}/vtk/fluid.pvd",
+                out_dir.display(),
+                out_dir.display()
+            );
+            Ok(3)
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+fn cmd_cases(action: Option<CasesAction>) -> Result<i32> {
+    match action {
+        None => {
+            for (name, desc, _) in case::BUILTIN {
+                println!("{name:<14} {desc}");
+            }
+        }
+        Some(CasesAction::Show { name }) => match case::builtin(&name) {
+            Some(text) => print!("{text}"),
+            None => bail!(case::CaseError::Unknown(name)),
+        },
+    }
+    Ok(0)
+}
+
+fn cmd_check(spec: String, set: Vec<String>) -> Result<i32> {
+    let loaded = load(&spec, &set)?;
+    let c = &loaded.case;
+    let d = c.derived();
+    println!("{}: valid", loaded.source_name);
+    println!("  particles        {} fluid + {} wall", d.n_fluid, d.n_wall);
+    println!("  dx, h            {:.4e} m, {:.4e} m (support {:.4e} m)", c.domain.dx, d.h, 2.0 * d.h);
+    println!("  particle mass    {:.4e} kg per m of depth", d.mass);
+    println!("  nu               {:.4e} m^2/s", d.nu);
+    println!("  velocity scale   {:.4e} m/s (min of free acceleration and laminar centreline)", d.u_ref);
+    println!("  Re = U H / nu    {:.4e}", d.reynolds);
+    println!("  Mach = U / c     {:.4e}", d.mach);
+    println!("  dt limits        acoustic {:.4e} s, viscous {:.4e} s, force {:.4e} s", d.dt_acoustic, d.dt_viscous, d.dt_force);
+    println!("  dt               {:.4e} s ({})", d.dt, d.binding.name());
+    println!("  steps            about {}", d.steps_estimate);
+    if d.mach > 0.1 {
+        println!(
+            "  warning: Mach {:.3} > 0.1: density errors ~ Ma^2 = {:.1} %; raise fluid.sound_speed",
+            d.mach,
+            100.0 * d.mach * d.mach
+        );
+    }
+    Ok(0)
+}
+
+fn cmd_bench(steps: u64, threads: Vec<usize>, repeat: usize, set: Vec<String>, json: bool) -> Result<i32> {
+    let case = bench::reference_case(&set)?;
+    let threads = if threads.is_empty() { vec![1, 2] } else { threads };
+    let mut results = Vec::new();
+    for &t in &threads {
+        let mut runs = Vec::new();
+        for _ in 0..repeat.max(1) {
+            runs.push(bench::measure(&case, steps, 20, t).map_err(anyhow::Error::msg)?);
+        }
+        runs.sort_by(|a, b| a.updates_per_s.total_cmp(&b.updates_per_s));
+        let (lo, hi) = (runs[0].updates_per_s, runs[runs.len() - 1].updates_per_s);
+        let med = runs[runs.len() / 2].clone();
+        if !json {
+            println!(
+                "fibersph-{} threads={} particles={} steps={} wall_s={:.2} updates_per_s={:.3e} (min {:.3e}, max {:.3e}, {} runs)",
+                fibersph::VERSION, t, med.n_fluid, steps, med.wall_s, med.updates_per_s, lo, hi, runs.len()
+            );
+        }
+        results.push(serde_json::json!({
+            "threads": t, "particles": med.n_fluid, "particles_total": med.n_total,
+            "steps": steps, "wall_s": med.wall_s, "updates_per_s": med.updates_per_s,
+            "updates_per_s_min": lo, "updates_per_s_max": hi, "runs": runs.len(),
+        }));
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&results)?);
+    }
+    Ok(0)
+}
+
+fn cmd_validate(which: ValidateCase) -> Result<i32> {
+    match which {
+        ValidateCase::Poiseuille { set, threads, tolerance } => {
+            let loaded = load("poiseuille", &set)?;
+            set_threads(threads)?;
+            let case = loaded.case;
+            let mut rep = Reporter::new(case.time.t_end);
+            let t_end = case.time.t_end;
+            let mut step = 0u64;
+            let checks = validate::poiseuille(
+                &case,
+                &[0.0225, 0.045, 0.1125, 0.225, f64::INFINITY],
+                tolerance,
+                &mut |t| {
+                    step += 1;
+                    if step % 200 == 0 {
+                        rep.update(&Progress { t, t_end, step, dt: 0.0, dt_limit: case::DtLimit::Fixed, sample: None });
+                    }
+                },
+            )?;
+            rep.finish();
+            println!("Poiseuille flow (Morris 1997), L2 error of the binned u_x(y) / (F L^2 / 8 nu)");
+            println!("{:>12} {:>12} {:>10} {:>8}", "t target [s]", "t [s]", "L2 / V0", "result");
+            let mut ok = true;
+            for c in &checks {
+                let tt = if c.t_target.is_infinite() { "steady".to_string() } else { format!("{:.4}", c.t_target) };
+                println!("{:>12} {:>12.5} {:>10.4} {:>8}", tt, c.t, c.l2_rel, if c.passed() { "pass" } else { "FAIL" });
+                ok &= c.passed();
+            }
+            println!("tolerance {tolerance}: {}", if ok { "passed" } else { "FAILED" });
+            Ok(if ok { 0 } else { 1 })
+        }
+    }
+}
+
+fn main() {
+    init_logging();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { case, out, set, threads } => cmd_run(case, out, set, threads),
+        Command::Cases { action } => cmd_cases(action),
+        Command::Check { case, set } => cmd_check(case, set),
+        Command::Bench { steps, threads, repeat, set, json } => cmd_bench(steps, threads, repeat, set, json),
+        Command::Validate { which } => cmd_validate(which),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(1);
+        }
+    }
+}

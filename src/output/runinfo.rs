@@ -1,0 +1,99 @@
+//! `run.json`: what ran, how, and how it ended.
+
+use super::write_atomic;
+use crate::error::Divergence;
+use serde::Serialize;
+use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// How a run stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    Running,
+    Finished,
+    Interrupted,
+    Diverged,
+}
+
+/// The content of `run.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunInfo {
+    pub fibersph_version: String,
+    /// Git commit of the build, if known.
+    pub git_hash: Option<String>,
+    pub case: String,
+    pub threads: usize,
+    /// Start time, UTC, ISO 8601.
+    pub started: String,
+    pub ended: Option<String>,
+    pub status: Status,
+    pub steps: u64,
+    /// Simulated time reached [s].
+    pub t: f64,
+    pub t_end: f64,
+    pub n_fluid: usize,
+    pub n_wall: usize,
+    /// Wall-clock time of the time loop [s].
+    pub wall_s: f64,
+    /// Fluid particle updates per second of wall-clock time.
+    pub particle_updates_per_s: f64,
+    /// The guard that stopped a diverged run.
+    pub divergence: Option<Divergence>,
+}
+
+impl RunInfo {
+    /// Writes `run.json` in `dir` atomically.
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(self).expect("serialisable");
+        write_atomic(&dir.join("run.json"), text.as_bytes())
+    }
+}
+
+/// The git commit the binary was built from, if the build could tell.
+pub fn git_hash() -> Option<String> {
+    option_env!("FIBERSPH_GIT_HASH")
+        .filter(|s| !s.is_empty())
+        .map(str::to_string)
+}
+
+/// Now, UTC, as `YYYY-MM-DDTHH:MM:SSZ`.
+pub fn now_utc() -> String {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    utc_string(secs)
+}
+
+/// Seconds since the Unix epoch as `YYYY-MM-DDTHH:MM:SSZ` (proleptic Gregorian calendar).
+pub fn utc_string(secs: i64) -> String {
+    let days = secs.div_euclid(86_400);
+    let sod = secs.rem_euclid(86_400);
+    // Civil-from-days (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        sod / 3600,
+        sod % 3600 / 60,
+        sod % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn utc_format() {
+        assert_eq!(super::utc_string(0), "1970-01-01T00:00:00Z");
+        assert_eq!(super::utc_string(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(super::utc_string(1_797_000_000), "2026-12-11T14:40:00Z");
+    }
+}

@@ -1,0 +1,126 @@
+//! `series.csv` (one row per sample; header cells `name [unit]`) and `profile.csv`.
+//!
+//! Columns that do not apply to a case (the fiber's drag and end points when there is no
+//! fiber) are written empty. `momentum_residual` checks the x-momentum balance of the fluid
+//! between consecutive samples: M·(ḡ − Δu_mean/Δt) − drag_x − wall_force_x, with ḡ and the forces
+//! averaged over the two samples (trapezoidal rule); it is empty in the first row.
+
+use crate::sim::{ProfileBin, Sample};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// Header of `series.csv`.
+pub const SERIES_COLUMNS: &[&str] = &[
+    "t [s]",
+    "step [-]",
+    "dt [s]",
+    "g_x [m/s^2]",
+    "u_mean [m/s]",
+    "u_max [m/s]",
+    "kinetic_energy [J/m]",
+    "density_error_max [-]",
+    "wall_force_x [N/m]",
+    "wall_force_y [N/m]",
+    "drag_x [N/m]",
+    "drag_y [N/m]",
+    "drag_pressure_x [N/m]",
+    "drag_viscous_x [N/m]",
+    "profile_length [m]",
+    "end1_x [m]",
+    "end1_y [m]",
+    "end2_x [m]",
+    "end2_y [m]",
+    "momentum_residual [N/m]",
+];
+
+/// The momentum residual between two samples [N per m] (no fiber: drag = 0).
+pub fn momentum_residual(prev: &Sample, cur: &Sample) -> Option<f64> {
+    let dt = cur.t - prev.t;
+    if dt <= 0.0 {
+        return None;
+    }
+    let m = 0.5 * (prev.fluid_mass + cur.fluid_mass);
+    let g = 0.5 * (prev.g_x + cur.g_x);
+    let wall = 0.5 * (prev.wall_force_x + cur.wall_force_x);
+    Some(m * (g - (cur.u_mean - prev.u_mean) / dt) - wall)
+}
+
+/// Appends rows to `series.csv`.
+pub struct SeriesWriter {
+    out: csv::Writer<BufWriter<File>>,
+    last: Option<Sample>,
+}
+
+impl SeriesWriter {
+    /// Creates `path` with its header.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let mut out = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
+        out.write_record(SERIES_COLUMNS)?;
+        out.flush()?;
+        Ok(Self { out, last: None })
+    }
+
+    /// Writes one row and flushes it.
+    pub fn write(&mut self, s: &Sample) -> std::io::Result<()> {
+        let g = |v: f64| format!("{v:.9e}");
+        let residual = self
+            .last
+            .as_ref()
+            .and_then(|p| momentum_residual(p, s))
+            .map(g)
+            .unwrap_or_default();
+        let e = String::new;
+        let row = [
+            g(s.t),
+            s.step.to_string(),
+            g(s.dt),
+            g(s.g_x),
+            g(s.u_mean),
+            g(s.u_max),
+            g(s.kinetic_energy),
+            g(s.density_error_max),
+            g(s.wall_force_x),
+            g(s.wall_force_y),
+            e(),
+            e(),
+            e(),
+            e(),
+            e(),
+            e(),
+            e(),
+            e(),
+            e(),
+            residual,
+        ];
+        self.out.write_record(&row)?;
+        self.out.flush()?;
+        self.last = Some(*s);
+        Ok(())
+    }
+}
+
+/// Appends binned profiles to `profile.csv`: `t [s]`, `y [m]`, `u_x [m/s]`, `count [-]`.
+pub struct ProfileWriter {
+    out: BufWriter<File>,
+}
+
+impl ProfileWriter {
+    /// Creates `path` with its header.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let mut out = BufWriter::new(File::create(path)?);
+        writeln!(out, "t [s],y [m],u_x [m/s],count [-]")?;
+        out.flush()?;
+        Ok(Self { out })
+    }
+
+    /// Writes the profile at time `t` and flushes.
+    pub fn write(&mut self, t: f64, bins: &[ProfileBin]) -> std::io::Result<()> {
+        let mut buf = String::new();
+        for b in bins {
+            buf.push_str(&format!("{t:.9e},{:.9e},{:.9e},{}\n", b.y, b.u_x, b.count));
+        }
+        self.out.write_all(buf.as_bytes())?;
+        self.out.flush()
+    }
+}

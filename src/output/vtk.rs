@@ -1,0 +1,202 @@
+//! Hand-written VTK XML writer: PolyData `.vtp` files (points as vertices, 3-component vectors
+//! with z = 0, base64 binary arrays) and the `.pvd` collection that gives ParaView the times.
+
+use super::write_atomic;
+use crate::particles::{Kind, Particles};
+use base64::Engine;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One data array of a `.vtp` file.
+enum Array<'a> {
+    F64 { name: &'a str, comps: usize, data: Vec<f64> },
+    U32 { name: &'a str, data: Vec<u32> },
+    U8 { name: &'a str, data: Vec<u8> },
+}
+
+fn encode(bytes: &[u8]) -> String {
+    let mut buf = Vec::with_capacity(bytes.len() + 8);
+    buf.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
+    buf.extend_from_slice(bytes);
+    base64::engine::general_purpose::STANDARD.encode(buf)
+}
+
+fn f64_bytes(v: &[f64]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn data_array(out: &mut String, a: &Array) {
+    let (ty, name, comps, payload) = match a {
+        Array::F64 { name, comps, data } => ("Float64", *name, *comps, encode(&f64_bytes(data))),
+        Array::U32 { name, data } => (
+            "UInt32",
+            *name,
+            1,
+            encode(&data.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>()),
+        ),
+        Array::U8 { name, data } => ("UInt8", *name, 1, encode(data)),
+    };
+    let _ = writeln!(
+        out,
+        "<DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"binary\">{payload}</DataArray>"
+    );
+}
+
+/// The text of a `.vtp` with `n` points at `xy` (z = 0) and point data `arrays`.
+fn polydata(xy: &[(f64, f64)], arrays: &[Array], polyline: bool) -> String {
+    let n = xy.len();
+    let mut s = String::with_capacity(64 * n + 1024);
+    s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n");
+    let (verts, lines) = if polyline { (0, usize::from(n > 1)) } else { (n, 0) };
+    let _ = writeln!(
+        s,
+        "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{verts}\" NumberOfLines=\"{lines}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
+    );
+    s.push_str("<PointData>\n");
+    for a in arrays {
+        data_array(&mut s, a);
+    }
+    s.push_str("</PointData>\n<Points>\n");
+    let pts: Vec<f64> = xy.iter().flat_map(|&(x, y)| [x, y, 0.0]).collect();
+    data_array(
+        &mut s,
+        &Array::F64 {
+            name: "Points",
+            comps: 3,
+            data: pts,
+        },
+    );
+    s.push_str("</Points>\n");
+    let conn: Vec<u32> = (0..n as u32).collect();
+    let cell = |s: &mut String, tag: &str, offsets: Vec<u32>| {
+        let _ = writeln!(s, "<{tag}>");
+        data_array(s, &Array::U32 { name: "connectivity", data: conn.clone() });
+        data_array(s, &Array::U32 { name: "offsets", data: offsets });
+        let _ = writeln!(s, "</{tag}>");
+    };
+    if polyline {
+        cell(&mut s, "Lines", if n > 1 { vec![n as u32] } else { vec![] });
+    } else {
+        cell(&mut s, "Verts", (1..=n as u32).collect());
+    }
+    s.push_str("</Piece>\n</PolyData>\n</VTKFile>\n");
+    s
+}
+
+/// Particle indices of one kind, in creation order (stable across the cell sort).
+fn indices_by_id(p: &Particles, kind: Kind) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..p.len()).filter(|&i| p.kind[i] == kind).collect();
+    idx.sort_unstable_by_key(|&i| p.id[i]);
+    idx
+}
+
+/// The `.vtp` text of the particles of `kind`.
+pub fn particles_vtp(p: &Particles, kind: Kind) -> String {
+    let idx = indices_by_id(p, kind);
+    let xy: Vec<(f64, f64)> = idx.iter().map(|&i| (p.x[i], p.y[i])).collect();
+    let arrays = [
+        Array::F64 {
+            name: "velocity",
+            comps: 3,
+            data: idx.iter().flat_map(|&i| [p.vx[i], p.vy[i], 0.0]).collect(),
+        },
+        Array::F64 {
+            name: "density",
+            comps: 1,
+            data: idx.iter().map(|&i| p.rho[i]).collect(),
+        },
+        Array::F64 {
+            name: "pressure",
+            comps: 1,
+            data: idx.iter().map(|&i| p.p[i]).collect(),
+        },
+        Array::F64 {
+            name: "acceleration",
+            comps: 3,
+            data: idx.iter().flat_map(|&i| [p.ax[i], p.ay[i], 0.0]).collect(),
+        },
+        Array::U32 {
+            name: "id",
+            data: idx.iter().map(|&i| p.id[i]).collect(),
+        },
+        Array::U8 {
+            name: "kind",
+            data: idx.iter().map(|&i| p.kind[i] as u8).collect(),
+        },
+    ];
+    polydata(&xy, &arrays, false)
+}
+
+/// A series of snapshots of one kind of particle: `NAME_NNNNNN.vtp` files and `NAME.pvd`.
+pub struct VtkSeries {
+    dir: PathBuf,
+    name: String,
+    entries: Vec<(f64, String)>,
+}
+
+impl VtkSeries {
+    /// A series in `dir` (created if missing).
+    pub fn new(dir: &Path, name: &str) -> std::io::Result<Self> {
+        std::fs::create_dir_all(dir)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            name: name.to_string(),
+            entries: Vec::new(),
+        })
+    }
+
+    /// Number of snapshots written.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// True before the first snapshot.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Writes the next snapshot (time `t` [s]) and rewrites the `.pvd`, both atomically.
+    pub fn write(&mut self, t: f64, vtp: &str) -> std::io::Result<PathBuf> {
+        let file = format!("{}_{:06}.vtp", self.name, self.entries.len());
+        let path = self.dir.join(&file);
+        write_atomic(&path, vtp.as_bytes())?;
+        self.entries.push((t, file));
+        let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n<Collection>\n");
+        for (t, f) in &self.entries {
+            let _ = writeln!(
+                pvd,
+                "<DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+            );
+        }
+        pvd.push_str("</Collection>\n</VTKFile>\n");
+        write_atomic(&self.dir.join(format!("{}.pvd", self.name)), pvd.as_bytes())?;
+        Ok(path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vtp_is_well_formed_and_decodes() {
+        let mut p = Particles::default();
+        p.push(Kind::Fluid, 0.1, 0.2, 1e-3, 1000.0, 1.0);
+        p.push(Kind::Wall, 0.3, -0.1, 1e-3, 1000.0, 1.0);
+        p.push(Kind::Fluid, 0.5, 0.6, 1e-3, 1000.0, 1.0);
+        let s = particles_vtp(&p, Kind::Fluid);
+        assert!(s.contains("NumberOfPoints=\"2\""));
+        assert_eq!(s.matches("<DataArray").count(), s.matches("</DataArray>").count());
+        // Points decode back to (0.1, 0.2, 0), (0.5, 0.6, 0).
+        let start = s.find("Name=\"Points\"").unwrap();
+        let body = &s[start..];
+        let b64 = &body[body.find('>').unwrap() + 1..body.find("</DataArray>").unwrap()];
+        let raw = base64::engine::general_purpose::STANDARD.decode(b64).unwrap();
+        assert_eq!(u64::from_le_bytes(raw[..8].try_into().unwrap()), 48);
+        let v: Vec<f64> = raw[8..]
+            .chunks(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(v, vec![0.1, 0.2, 0.0, 0.5, 0.6, 0.0]);
+    }
+}

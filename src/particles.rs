@@ -1,0 +1,137 @@
+//! Structure-of-arrays particle storage for fluid and wall particles (fiber particles join in a
+//! later kind).
+//!
+//! All particles of all kinds live in one set of arrays, kept sorted by neighbor-search cell
+//! (see [`crate::neighbors`]). The original creation index of each particle is kept in `id`,
+//! so outputs and diagnostics can be written in a stable order whatever the current sort.
+
+/// What a particle is. Fluid particles move; wall particles are fixed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[repr(u8)]
+pub enum Kind {
+    /// A weakly compressible fluid particle (Eqs. 9, 11, 12).
+    Fluid = 0,
+    /// A fixed wall particle (Adami et al. 2012 boundary, see [`crate::boundary::walls`]).
+    Wall = 1,
+}
+
+/// Particle state, one entry per particle in each array.
+///
+/// Units: positions [m], velocities [m/s], density [kg/m³], pressure [Pa], mass [kg per m of
+/// depth], accelerations [m/s²], density rate [kg/(m³ s)].
+#[derive(Debug, Clone, Default)]
+pub struct Particles {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// Velocity. Wall particles hold the wall velocity (zero for fixed walls).
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    /// Velocity that the viscous term (Eq. 12) sees for this particle: the velocity itself for
+    /// fluid particles, the Adami ghost velocity 2u_w − ũ_w for wall particles.
+    pub visc_vx: Vec<f64>,
+    pub visc_vy: Vec<f64>,
+    pub rho: Vec<f64>,
+    pub p: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Factor on the interparticle force Eq. (13) for pairs with this particle as partner:
+    /// 1 for fluid, 1 or 0 for walls (case key `cohesion.with_walls`).
+    pub cohesion: Vec<f64>,
+    /// Rates from the last force evaluation (fluid only; zero for walls).
+    pub ax: Vec<f64>,
+    pub ay: Vec<f64>,
+    pub drho: Vec<f64>,
+    pub kind: Vec<Kind>,
+    /// Creation index, stable under reordering.
+    pub id: Vec<u32>,
+}
+
+impl Particles {
+    /// Number of particles of all kinds.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True if there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Appends one particle at rest with density `rho`.
+    pub fn push(&mut self, kind: Kind, x: f64, y: f64, mass: f64, rho: f64, cohesion: f64) {
+        let id = self.x.len() as u32;
+        self.x.push(x);
+        self.y.push(y);
+        self.vx.push(0.0);
+        self.vy.push(0.0);
+        self.visc_vx.push(0.0);
+        self.visc_vy.push(0.0);
+        self.rho.push(rho);
+        self.p.push(0.0);
+        self.mass.push(mass);
+        self.cohesion.push(cohesion);
+        self.ax.push(0.0);
+        self.ay.push(0.0);
+        self.drho.push(0.0);
+        self.kind.push(kind);
+        self.id.push(id);
+    }
+
+    /// Number of particles of one kind.
+    pub fn count(&self, kind: Kind) -> usize {
+        self.kind.iter().filter(|&&k| k == kind).count()
+    }
+
+    /// Applies the permutation `perm` (new index i takes old index perm[i]) to every array,
+    /// using `scratch_f`/`scratch_u` as buffers so that no allocation happens per call once the
+    /// buffers have grown.
+    pub fn permute(&mut self, perm: &[u32], scratch: &mut PermuteScratch) {
+        use rayon::prelude::*;
+        let n = self.len();
+        debug_assert_eq!(perm.len(), n);
+        let f = &mut scratch.f;
+        f.resize(n, 0.0);
+        for arr in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.vx,
+            &mut self.vy,
+            &mut self.visc_vx,
+            &mut self.visc_vy,
+            &mut self.rho,
+            &mut self.p,
+            &mut self.mass,
+            &mut self.cohesion,
+            &mut self.ax,
+            &mut self.ay,
+            &mut self.drho,
+        ] {
+            f.par_iter_mut()
+                .zip(perm.par_iter())
+                .with_min_len(4096)
+                .for_each(|(o, &src)| *o = arr[src as usize]);
+            std::mem::swap(arr, f);
+        }
+        let u = &mut scratch.u;
+        u.resize(n, 0);
+        u.par_iter_mut()
+            .zip(perm.par_iter())
+            .with_min_len(4096)
+            .for_each(|(o, &src)| *o = self.id[src as usize]);
+        std::mem::swap(&mut self.id, u);
+        let k = &mut scratch.k;
+        k.resize(n, Kind::Fluid);
+        k.par_iter_mut()
+            .zip(perm.par_iter())
+            .with_min_len(4096)
+            .for_each(|(o, &src)| *o = self.kind[src as usize]);
+        std::mem::swap(&mut self.kind, k);
+    }
+}
+
+/// Reusable buffers for [`Particles::permute`].
+#[derive(Debug, Default, Clone)]
+pub struct PermuteScratch {
+    f: Vec<f64>,
+    u: Vec<u32>,
+    k: Vec<Kind>,
+}

@@ -1,0 +1,442 @@
+//! The simulation state and one time step: drift, neighbor search, walls, fluid rates, kick,
+//! guards (see [`crate::integrate`] for the scheme).
+
+use crate::boundary::walls::{self, MirrorWalls, WallModel};
+use crate::boundary::periodic::wrap;
+use crate::case::{Case, DtLimit};
+use crate::error::{Breach, Divergence};
+use crate::fluid::{eos, rates, Cohesion, FluidModel};
+use crate::integrate::DtControl;
+use crate::neighbors::CellGrid;
+use crate::particles::{Kind, Particles, PermuteScratch};
+use rayon::prelude::*;
+
+/// Cells per kernel support in the neighbor grid (cells are h wide for the paper's h = dx).
+const CELL_REACH: usize = 2;
+
+/// One row of diagnostics (see `series.csv`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sample {
+    /// Time [s].
+    pub t: f64,
+    pub step: u64,
+    /// Time step [s] for the next step.
+    pub dt: f64,
+    /// Body force g_x(t) [m/s²].
+    pub g_x: f64,
+    /// Mean u_x of the fluid particles [m/s].
+    pub u_mean: f64,
+    /// Largest |u| of a fluid particle [m/s].
+    pub u_max: f64,
+    /// Σ ½ m |u|² over fluid particles [J per m of depth].
+    pub kinetic_energy: f64,
+    /// max |ρ − ρ0|/ρ0 over fluid particles [-].
+    pub density_error_max: f64,
+    /// Force the fluid exerts on the walls [N per m of depth].
+    pub wall_force_x: f64,
+    pub wall_force_y: f64,
+    /// Total fluid mass [kg per m of depth].
+    pub fluid_mass: f64,
+}
+
+/// One bin of a velocity profile across the channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProfileBin {
+    /// Bin centre [m].
+    pub y: f64,
+    /// Mean u_x of the fluid particles in the bin [m/s] (NaN if empty).
+    pub u_x: f64,
+    /// Number of particles in the bin.
+    pub count: usize,
+}
+
+/// A running simulation.
+pub struct Simulation {
+    case: Case,
+    /// All particles (sorted by cell; `id` is the creation index).
+    pub particles: Particles,
+    model: FluidModel,
+    grid: CellGrid,
+    dtc: DtControl,
+    scratch: PermuteScratch,
+    wall_buf: Vec<walls::WallState>,
+    rates: Vec<rates::Rate>,
+    density_rates: Vec<f64>,
+    t: f64,
+    step: u64,
+    dt: f64,
+    dt_limit: DtLimit,
+}
+
+impl Simulation {
+    /// Sets up the particles of a validated case at rest on the lattice (fluid at
+    /// ((i+½)dx, (j+½)dx), walls on `walls.rows` rows outside y ∈ [0, H]) and evaluates the
+    /// initial rates.
+    pub fn new(case: &Case) -> Self {
+        let d = &case.domain;
+        let (nx, ny) = case.fluid_lattice();
+        let dx = d.dx;
+        let rho0 = case.fluid.density;
+        let mass = rho0 * dx * dx;
+        let mut p = Particles::default();
+        for j in 0..ny {
+            for i in 0..nx {
+                let x = (i as f64 + 0.5) * dx;
+                let y = (j as f64 + 0.5) * dx;
+                p.push(Kind::Fluid, x, y, mass, rho0, 1.0);
+            }
+        }
+        let wall_coh = if case.cohesion.with_walls { 1.0 } else { 0.0 };
+        let rows = match case.walls.model {
+            WallModel::Particles => case.walls.rows as usize,
+            WallModel::Mirror => 0,
+        };
+        for k in 1..=rows {
+            for i in 0..nx {
+                let x = (i as f64 + 0.5) * dx;
+                let off = (k as f64 - 0.5) * dx;
+                p.push(Kind::Wall, x, -off, mass, rho0, wall_coh);
+                p.push(Kind::Wall, x, d.height + off, mass, rho0, wall_coh);
+            }
+        }
+        Self::from_particles(case, p)
+    }
+
+    /// Sets up a simulation from given particles (positions inside the domain, x in [0, L)).
+    pub fn from_particles(case: &Case, mut particles: Particles) -> Self {
+        let h = case.h();
+        let support = 2.0 * h;
+        let cohesion = case
+            .cohesion
+            .enabled
+            .then(|| Cohesion::new(case.cohesion.strength, case.cohesion.k * h, support));
+        let mut model = FluidModel::new(
+            h,
+            case.fluid.density,
+            case.fluid.sound_speed,
+            case.fluid.viscosity,
+            cohesion,
+        );
+        if case.walls.model == WallModel::Mirror {
+            model.mirror = Some(MirrorWalls {
+                height: case.domain.height,
+                g_y: case.body_force.g_y,
+                cohesion: if case.cohesion.with_walls { 1.0 } else { 0.0 },
+            });
+        }
+        let band = case.walls.rows as f64 * case.domain.dx;
+        let grid = CellGrid::new(
+            case.domain.length,
+            -band,
+            case.domain.height + band,
+            support,
+            CELL_REACH,
+        );
+        for i in 0..particles.len() {
+            particles.p[i] = eos::pressure(particles.rho[i], model.rho0, model.c2);
+        }
+        let dtc = DtControl::new(case);
+        let mut sim = Self {
+            case: case.clone(),
+            particles,
+            model,
+            grid,
+            dtc,
+            scratch: PermuteScratch::default(),
+            wall_buf: Vec::new(),
+            rates: Vec::new(),
+            density_rates: Vec::new(),
+            t: 0.0,
+            step: 0,
+            dt: 0.0,
+            dt_limit: DtLimit::Fixed,
+        };
+        sim.sort().expect("initial particles lie inside the domain");
+        let g = sim.body_force(0.0);
+        sim.evaluate(g);
+        let p = &mut sim.particles;
+        let (mut v2, mut a2) = (0.0f64, 0.0f64);
+        rates::compute_density_rates(&sim.model, &sim.grid, p, 0.0, &mut sim.density_rates);
+        for (i, r) in sim.rates.iter().enumerate() {
+            p.ax[i] = r.ax;
+            p.ay[i] = r.ay;
+            p.drho[i] = sim.density_rates[i];
+            if p.kind[i] == Kind::Fluid {
+                v2 = v2.max(p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]);
+                a2 = a2.max(r.ax * r.ax + r.ay * r.ay);
+            }
+        }
+        (sim.dt, sim.dt_limit) = sim.dtc.next(v2.sqrt(), a2.sqrt());
+        sim
+    }
+
+    /// The case being run.
+    pub fn case(&self) -> &Case {
+        &self.case
+    }
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// Steps done.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+    /// The size of the next step [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// The criterion that sets the next step.
+    pub fn dt_limit(&self) -> DtLimit {
+        self.dt_limit
+    }
+    /// The fluid model (kernel, constants).
+    pub fn model(&self) -> &FluidModel {
+        &self.model
+    }
+    /// The neighbor grid of the current particle order.
+    pub fn grid(&self) -> &CellGrid {
+        &self.grid
+    }
+
+    fn body_force(&self, t: f64) -> (f64, f64) {
+        (self.case.body_force.g_x.at(t), self.case.body_force.g_y)
+    }
+
+    fn sort(&mut self) -> Result<(), Divergence> {
+        match self.grid.sort(&self.particles.x, &self.particles.y) {
+            Ok(perm) => {
+                self.particles.permute(perm, &mut self.scratch);
+                Ok(())
+            }
+            Err(e) => Err(self.divergence(e.index, Breach::LeftDomain { y: e.y })),
+        }
+    }
+
+    fn divergence(&self, i: usize, breach: Breach) -> Divergence {
+        let p = &self.particles;
+        Divergence {
+            t: self.t,
+            step: self.step,
+            particle: p.id[i],
+            kind: format!("{:?}", p.kind[i]).to_lowercase(),
+            x: p.x[i],
+            y: p.y[i],
+            breach,
+        }
+    }
+
+    /// Wall states and fluid rates at the current positions, into `self.rates`.
+    fn evaluate(&mut self, g: (f64, f64)) {
+        if self.case.walls.model == WallModel::Particles {
+            walls::update_wall_states(
+                &self.model,
+                &self.grid,
+                &mut self.particles,
+                g,
+                &mut self.wall_buf,
+            );
+        } else {
+            let p = &mut self.particles;
+            p.visc_vx.copy_from_slice(&p.vx);
+            p.visc_vy.copy_from_slice(&p.vy);
+        }
+        rates::compute_rates(
+            &self.model,
+            &self.grid,
+            &self.particles,
+            g,
+            &mut self.rates,
+        );
+    }
+
+    /// Advances one time step (the scheme of [`crate::integrate`]). On a guard breach the
+    /// state is left as it was found at the breach (time and step advanced) and the error
+    /// names the offending particle.
+    pub fn step(&mut self) -> Result<(), Divergence> {
+        let dt = self.dt;
+        let length = self.case.domain.length;
+        let (rho0, c2) = (self.model.rho0, self.model.c2);
+        // 1. Kick to v^{n+1/2}, drift to x^{n+1}.
+        {
+            let p = &mut self.particles;
+            (&mut p.x, &mut p.y, &mut p.vx, &mut p.vy, &p.ax, &p.ay, &p.kind)
+                .into_par_iter()
+                .with_min_len(2048)
+                .for_each(|(x, y, vx, vy, ax, ay, kind)| {
+                    if *kind != Kind::Fluid {
+                        return;
+                    }
+                    *vx += 0.5 * dt * *ax;
+                    *vy += 0.5 * dt * *ay;
+                    *x = wrap(*x + dt * *vx, length);
+                    *y += dt * *vy;
+                });
+        }
+        self.t += dt;
+        self.step += 1;
+        self.sort()?;
+        // 2. Density to ρ^{n+1} with v^{n+1/2} at mid-step positions (Eq. 9); then predict
+        //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
+        rates::compute_density_rates(
+            &self.model,
+            &self.grid,
+            &self.particles,
+            0.5 * dt,
+            &mut self.density_rates,
+        );
+        {
+            let p = &mut self.particles;
+            (
+                &mut p.rho,
+                &mut p.p,
+                &mut p.drho,
+                &mut p.vx,
+                &mut p.vy,
+                &p.ax,
+                &p.ay,
+                &self.density_rates,
+                &p.kind,
+            )
+                .into_par_iter()
+                .with_min_len(2048)
+                .for_each(|(rho, pp, drho, vx, vy, ax, ay, d, kind)| {
+                    if *kind != Kind::Fluid {
+                        return;
+                    }
+                    *drho = *d;
+                    *rho += dt * *d;
+                    *pp = eos::pressure(*rho, rho0, c2);
+                    *vx += 0.5 * dt * *ax;
+                    *vy += 0.5 * dt * *ay;
+                });
+        }
+        // 3. Walls and accelerations a^{n+1} at (x^{n+1}, ρ^{n+1}, v*, t^{n+1}).
+        let g = self.body_force(self.t);
+        self.evaluate(g);
+        // 4. Kick: v^{n+1} = v* + ½Δt (a^{n+1} − a^n); guards.
+        let guards = &self.case.guards;
+        let (dmin, dmax) = (guards.density_min * rho0, guards.density_max * rho0);
+        let height = self.case.domain.height;
+        let p = &mut self.particles;
+        let xs = &p.x;
+        let ids = &p.id;
+        let (v2, a2, bad) = (
+            &mut p.vx,
+            &mut p.vy,
+            &mut p.ax,
+            &mut p.ay,
+            &p.rho,
+            &self.rates,
+            &p.kind,
+            &p.y,
+        )
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(2048)
+            .map(|(i, (vx, vy, ax, ay, rho, r, kind, y))| {
+                if *kind != Kind::Fluid {
+                    return (0.0, 0.0, None);
+                }
+                *vx += 0.5 * dt * (r.ax - *ax);
+                *vy += 0.5 * dt * (r.ay - *ay);
+                (*ax, *ay) = (r.ax, r.ay);
+                let breach = if !(xs[i].is_finite()
+                    && y.is_finite()
+                    && vx.is_finite()
+                    && vy.is_finite()
+                    && rho.is_finite())
+                {
+                    Some(Breach::NonFinite)
+                } else if !(*rho >= dmin && *rho <= dmax) {
+                    Some(Breach::DensityOutOfBand { ratio: *rho / rho0 })
+                } else if !(*y >= 0.0 && *y <= height) {
+                    Some(Breach::CrossedWall { y: *y })
+                } else {
+                    None
+                };
+                (
+                    *vx * *vx + *vy * *vy,
+                    r.ax * r.ax + r.ay * r.ay,
+                    breach.map(|b| (ids[i], i, b)),
+                )
+            })
+            .reduce(
+                || (0.0, 0.0, None),
+                |a, b| {
+                    let bad = match (a.2, b.2) {
+                        (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
+                        (x, None) => x,
+                        (None, y) => y,
+                    };
+                    (f64::max(a.0, b.0), f64::max(a.1, b.1), bad)
+                },
+            );
+        if let Some((_, i, breach)) = bad {
+            return Err(self.divergence(i, breach));
+        }
+        (self.dt, self.dt_limit) = self.dtc.next(v2.sqrt(), a2.sqrt());
+        Ok(())
+    }
+
+    /// Diagnostics of the current state (serial, in storage order: deterministic).
+    pub fn sample(&self) -> Sample {
+        let p = &self.particles;
+        let rho0 = self.model.rho0;
+        let (mut mass, mut ke, mut umax2, mut derr, mut n) = (0.0, 0.0, 0.0f64, 0.0f64, 0usize);
+        let mut usum = 0.0;
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let u2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
+            mass += p.mass[i];
+            usum += p.vx[i];
+            ke += 0.5 * p.mass[i] * u2;
+            umax2 = umax2.max(u2);
+            derr = derr.max((p.rho[i] - rho0).abs() / rho0);
+            n += 1;
+        }
+        let (wfx, wfy) = rates::wall_force(&self.model, &self.grid, p);
+        Sample {
+            t: self.t,
+            step: self.step,
+            dt: self.dt,
+            g_x: self.body_force(self.t).0,
+            u_mean: if n > 0 { usum / n as f64 } else { 0.0 },
+            u_max: umax2.sqrt(),
+            kinetic_energy: ke,
+            density_error_max: derr,
+            wall_force_x: wfx,
+            wall_force_y: wfy,
+            fluid_mass: mass,
+        }
+    }
+
+    /// Mean u_x of fluid particles in `bins` equal bins across y ∈ [0, H].
+    pub fn profile(&self, bins: usize) -> Vec<ProfileBin> {
+        let hgt = self.case.domain.height;
+        let mut sum = vec![0.0; bins];
+        let mut cnt = vec![0usize; bins];
+        let p = &self.particles;
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            let b = ((p.y[i] / hgt * bins as f64).floor().max(0.0) as usize).min(bins - 1);
+            sum[b] += p.vx[i];
+            cnt[b] += 1;
+        }
+        (0..bins)
+            .map(|b| ProfileBin {
+                y: (b as f64 + 0.5) * hgt / bins as f64,
+                u_x: if cnt[b] > 0 {
+                    sum[b] / cnt[b] as f64
+                } else {
+                    f64::NAN
+                },
+                count: cnt[b],
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,155 @@
+//! Validation against analytic references. `fibersph validate poiseuille` runs the Morris et al.
+//! (1997) transient Poiseuille flow and compares the binned velocity profile with the series
+//! solution (physics.md §3(c)):
+//!
+//! u(y,t) = F y(L−y)/(2ν) − Σ_{n≥0} 4FL²/(νπ³(2n+1)³) sin((2n+1)πy/L) exp(−(2n+1)²π²νt/L²).
+
+use crate::case::Case;
+use crate::particles::Kind;
+use crate::sim::Simulation;
+use crate::Divergence;
+use std::f64::consts::PI;
+
+/// The transient Poiseuille solution between walls at y = 0 and y = `l` [m], body force `f`
+/// [m/s²], kinematic viscosity `nu` [m²/s], at time `t` [s] (∞ for the steady profile).
+pub fn poiseuille_u(y: f64, t: f64, f: f64, nu: f64, l: f64) -> f64 {
+    let steady = f * y * (l - y) / (2.0 * nu);
+    if t.is_infinite() {
+        return steady;
+    }
+    let mut sum = 0.0;
+    for n in 0..200 {
+        let k = (2 * n + 1) as f64;
+        let decay = (-k * k * PI * PI * nu * t / (l * l)).exp();
+        let term = 4.0 * f * l * l / (nu * PI.powi(3) * k.powi(3)) * (k * PI * y / l).sin() * decay;
+        sum += term;
+        if decay < 1e-18 {
+            break;
+        }
+    }
+    steady - sum
+}
+
+/// One comparison time.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ProfileCheck {
+    /// Requested time [s] (∞ = steady state, compared at the end of the run).
+    pub t_target: f64,
+    /// Time of the compared state [s].
+    pub t: f64,
+    /// L2 error of the binned profile over the steady centreline velocity [-].
+    pub l2_rel: f64,
+    /// The tolerance it is held to [-].
+    pub tolerance: f64,
+}
+
+impl ProfileCheck {
+    pub fn passed(&self) -> bool {
+        self.l2_rel < self.tolerance
+    }
+}
+
+/// L2 error (over bins) of the binned SPH u_x against the bin-averaged exact solution at the
+/// same particles, divided by the steady centreline velocity FL²/(8ν).
+pub fn profile_error(sim: &Simulation, bins: usize, t_exact: f64) -> f64 {
+    let case = sim.case();
+    profile_error_for(sim, bins, t_exact, case.fluid.viscosity / case.fluid.density)
+}
+
+/// [`profile_error`] against the solution for kinematic viscosity `nu` [m²/s].
+pub fn profile_error_for(sim: &Simulation, bins: usize, t_exact: f64, nu: f64) -> f64 {
+    let case = sim.case();
+    let l = case.domain.height;
+    let f = case.body_force.g_x.at(sim.time());
+    let v0 = f * l * l / (8.0 * nu);
+    let mut sph = vec![0.0; bins];
+    let mut exact = vec![0.0; bins];
+    let mut cnt = vec![0usize; bins];
+    let p = &sim.particles;
+    for i in 0..p.len() {
+        if p.kind[i] != Kind::Fluid {
+            continue;
+        }
+        let b = ((p.y[i] / l * bins as f64) as usize).min(bins - 1);
+        sph[b] += p.vx[i];
+        exact[b] += poiseuille_u(p.y[i], t_exact, f, nu, l);
+        cnt[b] += 1;
+    }
+    let (mut e2, mut used) = (0.0, 0usize);
+    for b in 0..bins {
+        if cnt[b] > 0 {
+            let d = (sph[b] - exact[b]) / cnt[b] as f64;
+            e2 += d * d;
+            used += 1;
+        }
+    }
+    (e2 / used.max(1) as f64).sqrt() / v0
+}
+
+/// Runs a Poiseuille case (walls, constant g_x) to its end and checks the profile at
+/// `targets` [s] (∞ = steady state at the end) against `tolerance` (fraction of FL²/(8ν)).
+/// `progress(t)` is called after every step.
+pub fn poiseuille(
+    case: &Case,
+    targets: &[f64],
+    tolerance: f64,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Vec<ProfileCheck>, Divergence> {
+    let bins = if case.output.profile_bins > 0 {
+        case.output.profile_bins as usize
+    } else {
+        case.fluid_lattice().1
+    };
+    let mut sim = Simulation::new(case);
+    let mut out = Vec::new();
+    let mut pending: Vec<f64> = targets.iter().copied().filter(|t| t.is_finite()).collect();
+    pending.sort_by(f64::total_cmp);
+    let mut next = 0;
+    while sim.time() + 0.5 * sim.dt() < case.time.t_end {
+        sim.step()?;
+        progress(sim.time());
+        while next < pending.len() && sim.time() >= pending[next] - 1e-6 * sim.dt() {
+            out.push(ProfileCheck {
+                t_target: pending[next],
+                t: sim.time(),
+                l2_rel: profile_error(&sim, bins, sim.time()),
+                tolerance,
+            });
+            next += 1;
+        }
+    }
+    if targets.iter().any(|t| t.is_infinite()) {
+        out.push(ProfileCheck {
+            t_target: f64::INFINITY,
+            t: sim.time(),
+            l2_rel: profile_error(&sim, bins, f64::INFINITY),
+            tolerance,
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn series_matches_reference_table() {
+        // physics.md §3(c): L = 1 mm, ν = 1e-6, F = 1e-4.
+        let (f, nu, l) = (1e-4, 1e-6, 1e-3);
+        let table = [
+            (0.0225, 2.024e-6, 2.233e-6),
+            (0.045, 3.518e-6, 4.235e-6),
+            (0.1125, 6.370e-6, 8.250e-6),
+            (0.225, 8.385e-6, 1.110e-5),
+            (f64::INFINITY, 9.375e-6, 1.250e-5),
+        ];
+        for (t, q, c) in table {
+            let uq = poiseuille_u(l / 4.0, t, f, nu, l);
+            let uc = poiseuille_u(l / 2.0, t, f, nu, l);
+            assert!((uq - q).abs() < 2e-9, "t = {t}: u(L/4) = {uq}, table {q}");
+            assert!((uc - c).abs() < 2e-9, "t = {t}: u(L/2) = {uc}, table {c}");
+        }
+        assert!(poiseuille_u(0.3e-3, 0.0, f, nu, l).abs() < 1e-10);
+    }
+}

@@ -1,0 +1,135 @@
+//! The command line and the contract of design.md §1.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_fibersph"))
+}
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fibersph-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn cases_lists_and_shows_builtins() {
+    let out = bin().arg("cases").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for name in ["demo", "poiseuille", "channel"] {
+        assert!(text.contains(name), "{text}");
+    }
+    let out = bin().args(["cases", "show", "channel"]).output().unwrap();
+    assert!(out.status.success());
+    let toml = String::from_utf8(out.stdout).unwrap();
+    assert!(toml.contains("version = 1") && toml.contains("sound_speed"));
+    let out = bin().args(["cases", "show", "nope"]).output().unwrap();
+    assert!(!out.status.success());
+}
+
+/// Every bad-input fixture fails in `check` and `run` with a message naming its key.
+#[test]
+fn bad_cases_fail_naming_the_key() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_cases");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let key = text
+            .lines()
+            .find_map(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{} lacks '# expect: KEY'", path.display()))
+            .trim()
+            .to_string();
+        for cmd in ["check", "run"] {
+            let mut c = bin();
+            c.arg(cmd).arg(&path);
+            if cmd == "run" {
+                c.args(["--out", tmpdir("bad").to_str().unwrap()]);
+            }
+            let out = c.output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{cmd} {}: {err}", path.display());
+            assert!(err.contains(&key), "{cmd} {}: message lacks `{key}`: {err}", path.display());
+            assert!(!err.contains("panicked"), "{err}");
+            let file = path.file_name().unwrap().to_string_lossy();
+            assert!(err.contains(file.as_ref()), "message lacks the file name: {err}");
+        }
+        n += 1;
+    }
+    assert!(n >= 8);
+}
+
+#[test]
+fn check_prints_derived_quantities() {
+    let out = bin().args(["check", "channel"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("36000 fluid + 2400 wall"), "{text}");
+    assert!(text.contains("acoustic"), "{text}");
+    let out = bin().args(["check", "channel", "--set", "time.cfl=2"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("time.cfl"));
+}
+
+/// A short run writes every file of the contract, with the required series columns.
+#[test]
+fn run_writes_the_contract_files() {
+    let dir = tmpdir("run");
+    let out = bin()
+        .args(["run", "channel", "--threads", "2", "--out"])
+        .arg(&dir)
+        .args(["--set", "domain.dx=2e-3", "--set", "time.t_end=0.005", "--set", "output.vtk_every=0.002"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["case.toml", "run.json", "series.csv", "vtk/fluid.pvd", "vtk/wall.vtp", "vtk/fluid_000000.vtp"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let header = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let cols: Vec<String> = header
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|c| c.split(" [").next().unwrap().to_string())
+        .collect();
+    for c in [
+        "t", "g_x", "u_mean", "kinetic_energy", "density_error_max", "drag_x", "drag_y",
+        "drag_pressure_x", "drag_viscous_x", "profile_length", "end1_x", "end1_y", "end2_x",
+        "end2_y", "wall_force_x", "momentum_residual",
+    ] {
+        assert!(cols.iter().any(|x| x == c), "column {c} missing from {cols:?}");
+    }
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["status"], "finished");
+    assert_eq!(info["threads"], 2);
+    // The effective case is complete and runs again as written.
+    let again = bin().arg("check").arg(dir.join("case.toml")).output().unwrap();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    // Snapshots at 0, 2, 4 ms and the end; the .pvd lists them all.
+    let pvd = std::fs::read_to_string(dir.join("vtk/fluid.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 4, "{pvd}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn diverged_run_exits_with_code_3() {
+    let dir = tmpdir("div");
+    let out = bin()
+        .args(["run", "channel", "--out"])
+        .arg(&dir)
+        .args([
+            "--set", "domain.length=0.04", "--set", "domain.height=0.02",
+            "--set", "fluid.sound_speed=0.5", "--set", "body_force.g_x=50", "--set", "time.t_end=0.5",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("diverged at t =") && err.contains("particle"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

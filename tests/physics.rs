@@ -1,0 +1,200 @@
+//! Fast versions of the physics validations (the long ones are `fibersph validate …` and
+//! `fibersph run …` commands, see the README).
+
+use fibersph::case::{self, Case};
+use fibersph::particles::{Kind, Particles};
+use fibersph::run::{self, RunConfig};
+use fibersph::sim::Simulation;
+use fibersph::validate;
+
+fn builtin(name: &str, set: &[&str]) -> Case {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    case::parse(case::builtin(name).unwrap(), name, &set).unwrap()
+}
+
+fn tmpdir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("fibersph-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Morris et al. (1997) Poiseuille flow: the binned profile matches the series solution within
+/// 5 % of the steady centreline velocity at the reference times and at steady state.
+#[test]
+fn poiseuille_transient_matches_series_solution() {
+    let case = builtin("poiseuille", &[]);
+    let checks = validate::poiseuille(
+        &case,
+        &[0.0225, 0.045, 0.1125, 0.225, f64::INFINITY],
+        0.05,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(checks.len(), 5);
+    for c in &checks {
+        assert!(c.passed(), "t = {}: L2 error {:.4} of V0", c.t, c.l2_rel);
+        if c.t_target.is_finite() {
+            assert!((c.t - c.t_target).abs() < 1e-9, "compared at {} for {}", c.t, c.t_target);
+        }
+    }
+    // The flow has really developed: the steady check is at the end time.
+    assert!((checks[4].t - 1.0).abs() < 1e-9);
+}
+
+/// A profile that is wrong by a few percent is caught: the error measure is not blind.
+#[test]
+fn poiseuille_error_measure_detects_wrong_viscosity() {
+    // Run with ν 20 % too high but compare against the solution for the nominal ν.
+    let nominal = builtin("poiseuille", &["time.t_end=0.3"]);
+    let wrong = builtin("poiseuille", &["time.t_end=0.3", "fluid.viscosity=1.2e-3"]);
+    let mut sim = Simulation::new(&wrong);
+    while sim.time() < 0.3 - 1e-9 {
+        sim.step().unwrap();
+    }
+    let nu = nominal.fluid.viscosity / nominal.fluid.density;
+    let e = validate::profile_error_for(&sim, 40, sim.time(), nu);
+    let own = validate::profile_error(&sim, 40, sim.time());
+    assert!(own < 0.05, "against its own viscosity the error is small: {own}");
+    assert!(e > 0.05, "error {e} should exceed 5 % for a 20 % wrong viscosity");
+}
+
+/// A small channel with g = 0 stays at rest for 0.05 s with the interparticle force on (fluid
+/// and wall partners): max |u| < 1e-3 m/s and no particle crosses a wall.
+#[test]
+fn channel_at_rest_stays_at_rest() {
+    let case = builtin(
+        "channel",
+        &[
+            "domain.length=0.04",
+            "domain.height=0.02",
+            "body_force.g_x=0.0",
+            "time.t_end=0.05",
+        ],
+    );
+    let mut sim = Simulation::new(&case);
+    let mut umax: f64 = 0.0;
+    while sim.time() < 0.05 - 1e-12 {
+        sim.step().unwrap();
+        if sim.steps() % 100 == 0 {
+            umax = umax.max(sim.sample().u_max);
+        }
+    }
+    let s = sim.sample();
+    assert!(umax < 1e-3, "max |u| = {umax}");
+    let p = &sim.particles;
+    for i in 0..p.len() {
+        if p.kind[i] == Kind::Fluid {
+            assert!(p.y[i] > 0.0 && p.y[i] < 0.02, "particle {} at y = {}", p.id[i], p.y[i]);
+        }
+    }
+    assert!(s.density_error_max < 1e-3, "density error {}", s.density_error_max);
+}
+
+/// The pair forces conserve momentum: without walls and body force, Σ m_a a_a = 0 to rounding
+/// for a disordered particle set with random velocities and densities.
+#[test]
+fn pair_forces_conserve_momentum() {
+    let case = builtin("channel", &["body_force.g_x=0.0"]);
+    let dx = case.domain.dx;
+    let mut p = Particles::default();
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for j in 20..60 {
+        for i in 0..400 {
+            let x = ((i as f64 + 0.5 + 0.3 * rnd()) * dx).rem_euclid(0.4);
+            let y = (j as f64 + 0.5 + 0.3 * rnd()) * dx;
+            p.push(Kind::Fluid, x, y, 1e-3 * (1.0 + 0.1 * rnd()), 1000.0 * (1.0 + 0.01 * rnd()), 1.0);
+            let n = p.len() - 1;
+            p.vx[n] = rnd();
+            p.vy[n] = rnd();
+        }
+    }
+    let sim = Simulation::from_particles(&case, p);
+    let p = &sim.particles;
+    let (mut fx, mut fy, mut scale) = (0.0, 0.0, 0.0);
+    for i in 0..p.len() {
+        fx += p.mass[i] * p.ax[i];
+        fy += p.mass[i] * p.ay[i];
+        scale += p.mass[i] * p.ax[i].hypot(p.ay[i]);
+    }
+    assert!(scale > 1.0, "forces are not trivial: {scale}");
+    assert!(fx.abs() < 1e-12 * scale && fy.abs() < 1e-12 * scale, "net force ({fx}, {fy}) against {scale}");
+}
+
+/// `series.csv` of a short channel run is identical with 1 and 2 threads.
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let case = builtin(
+        "channel",
+        &["domain.length=0.1", "domain.dx=2e-3", "time.t_end=0.01", "output.sample_every=5e-4"],
+    );
+    let mut out = Vec::new();
+    for threads in [1, 2] {
+        let dir = tmpdir(&format!("threads{threads}"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            run::run(&case, &RunConfig { out_dir: dir.clone(), threads }, &mut |_| {}).unwrap()
+        });
+        out.push(std::fs::read(dir.join("series.csv")).unwrap());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    assert!(out[0].len() > 1000);
+    assert!(out[0] == out[1], "series.csv differs between 1 and 2 threads");
+}
+
+/// The body-force ramp drives the channel as u = ∫g dt while wall friction is small, and the
+/// momentum balance of series.csv closes.
+#[test]
+fn ramp_drives_channel_and_momentum_balances() {
+    let case = builtin("channel", &["domain.dx=2e-3", "time.t_end=0.05", "output.sample_every=5e-3"]);
+    let dir = tmpdir("ramp");
+    let r = run::run(&case, &RunConfig { out_dir: dir.clone(), threads: 1 }, &mut |_| {}).unwrap();
+    let free = case.body_force.g_x.integral(0.05);
+    let u = r.last.u_mean;
+    assert!(u < free && u > 0.97 * free, "u_mean = {u}, frictionless {free}");
+    let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let rows: Vec<Vec<String>> = text.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect();
+    let m_g = 36.0 * 0.8;
+    for row in rows.iter().skip(1) {
+        let res: f64 = row[19].parse().unwrap();
+        assert!(res.abs() < 1e-3 * m_g, "momentum residual {res} N/m");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A guard stops a run whose sound speed is far too small: typed error with time, step and
+/// particle, and run.json says `diverged`.
+#[test]
+fn too_small_sound_speed_diverges_with_typed_error() {
+    let case = builtin(
+        "channel",
+        &[
+            "domain.length=0.04",
+            "domain.height=0.02",
+            "fluid.sound_speed=0.5",
+            "body_force.g_x=50.0",
+            "time.t_end=0.5",
+        ],
+    );
+    let dir = tmpdir("diverge");
+    let err = run::run(&case, &RunConfig { out_dir: dir.clone(), threads: 1 }, &mut |_| {}).unwrap_err();
+    let div = match err {
+        fibersph::Error::Diverged(d) => d,
+        e => panic!("expected divergence, got {e}"),
+    };
+    assert!(div.t > 0.0 && div.step > 0);
+    let msg = div.to_string();
+    assert!(msg.contains("step") && msg.contains("particle"), "{msg}");
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["status"], "diverged");
+    assert_eq!(info["divergence"]["step"], div.step);
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    assert!(series.lines().count() >= 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
