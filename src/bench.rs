@@ -36,7 +36,12 @@ pub struct BenchResult {
 }
 
 /// Runs `steps` steps of `case` (after `warmup` untimed steps) on a pool of `threads` threads.
-pub fn measure(case: &Case, steps: u64, warmup: u64, threads: usize) -> Result<BenchResult, String> {
+pub fn measure(
+    case: &Case,
+    steps: u64,
+    warmup: u64,
+    threads: usize,
+) -> Result<BenchResult, String> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

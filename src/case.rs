@@ -384,10 +384,12 @@ pub fn load(spec: &str, overrides: &[String]) -> Result<LoadedCase, CaseError> {
 
 /// Parses case text (see [`load`]).
 pub fn parse(text: &str, source_name: &str, overrides: &[String]) -> Result<Case, CaseError> {
-    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| CaseError::Parse {
-        source_name: source_name.to_string(),
-        message: e.to_string(),
-    })?;
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| CaseError::Parse {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        })?;
     for o in overrides {
         apply_override(&mut table, o)?;
     }
@@ -426,12 +428,9 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), C
         let entry = cur
             .entry(part.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry.as_table_mut().ok_or_else(|| {
-            err(&format!(
-                "`{}` is not a table",
-                parts[..=i].join(".")
-            ))
-        })?;
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| err(&format!("`{}` is not a table", parts[..=i].join("."))))?;
     }
     cur.insert(parts[parts.len() - 1].to_string(), value);
     Ok(())
@@ -504,7 +503,10 @@ impl Case {
             return Err(c.fail(
                 "domain.length",
                 d.length,
-                format!("must be ≥ 5h = {} m for the periodic neighbor search", 5.0 * h),
+                format!(
+                    "must be ≥ 5h = {} m for the periodic neighbor search",
+                    5.0 * h
+                ),
             ));
         }
         let f = &self.fluid;
@@ -550,7 +552,11 @@ impl Case {
         c.positive("output.sample_every", o.sample_every)?;
         c.within("output.vtk_every", o.vtk_every, 0.0, f64::MAX, false)?;
         if o.profile_bins > 10_000 {
-            return Err(c.fail("output.profile_bins", o.profile_bins, "allowed range [0, 10000]"));
+            return Err(c.fail(
+                "output.profile_bins",
+                o.profile_bins,
+                "allowed range [0, 10000]",
+            ));
         }
         let g = &self.guards;
         c.within("guards.density_min", g.density_min, 0.0, 1.0, true)?;
@@ -713,7 +719,11 @@ mod tests {
         let c = parse(
             text,
             "channel",
-            &["time.t_end=0.5".into(), "time.dt=1e-6".into(), "body_force.g_x=2".into()],
+            &[
+                "time.t_end=0.5".into(),
+                "time.dt=1e-6".into(),
+                "body_force.g_x=2".into(),
+            ],
         )
         .unwrap();
         assert_eq!(c.time.t_end, 0.5);
@@ -735,8 +745,12 @@ mod tests {
         let d = c.derived();
         assert_eq!(d.n_fluid, 36_000);
         assert_eq!(d.n_wall, 0);
-        let c = parse(builtin("channel").unwrap(), "channel", &["walls.model=particles".into()])
-            .unwrap();
+        let c = parse(
+            builtin("channel").unwrap(),
+            "channel",
+            &["walls.model=particles".into()],
+        )
+        .unwrap();
         assert_eq!(c.derived().n_wall, 2_400);
         assert!((d.mass - 1e-3).abs() < 1e-15);
         assert_eq!(d.binding, DtLimit::Acoustic);

@@ -21,7 +21,10 @@ impl std::fmt::Display for Breach {
         match self {
             Breach::NonFinite => write!(f, "non-finite position, velocity or density"),
             Breach::DensityOutOfBand { ratio } => {
-                write!(f, "density ratio rho/rho0 = {ratio:.6} outside the guard band")
+                write!(
+                    f,
+                    "density ratio rho/rho0 = {ratio:.6} outside the guard band"
+                )
             }
             Breach::CrossedWall { y } => write!(f, "fluid particle crossed a wall (y = {y:.6e} m)"),
             Breach::LeftDomain { y } => write!(f, "particle left the domain (y = {y:.6e} m)"),

@@ -24,7 +24,10 @@ pub struct CubicSpline {
 impl CubicSpline {
     /// Kernel with smoothing length `h` [m] (h > 0).
     pub fn new(h: f64) -> Self {
-        assert!(h > 0.0 && h.is_finite(), "smoothing length must be positive");
+        assert!(
+            h > 0.0 && h.is_finite(),
+            "smoothing length must be positive"
+        );
         let alpha = 5.0 / (14.0 * PI * h * h);
         Self {
             h,
@@ -115,7 +118,10 @@ mod tests {
                 0.0
             };
             let w = k.w(s * k.h);
-            assert!((w - m4).abs() <= 1e-12 * m4.abs().max(1.0), "s = {s}: {w} vs {m4}");
+            assert!(
+                (w - m4).abs() <= 1e-12 * m4.abs().max(1.0),
+                "s = {s}: {w} vs {m4}"
+            );
         }
     }
 

@@ -15,7 +15,11 @@ use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "fibersph", version, about = "SPH–EBG simulation of flexible fibers in viscous channel flow")]
+#[command(
+    name = "fibersph",
+    version,
+    about = "SPH–EBG simulation of flexible fibers in viscous channel flow"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -159,7 +163,9 @@ fn new_bar(t_end: f64) -> ProgressBar {
             .expect("valid template"),
     );
     let _ = t_end;
-    *BAR.get_or_init(|| Mutex::new(None)).lock().expect("bar lock") = Some(bar.clone());
+    *BAR.get_or_init(|| Mutex::new(None))
+        .lock()
+        .expect("bar lock") = Some(bar.clone());
     bar
 }
 
@@ -217,12 +223,21 @@ impl Reporter {
     }
 }
 
-fn cmd_run(spec: Option<String>, out: Option<PathBuf>, set: Vec<String>, threads: Option<usize>) -> Result<i32> {
+fn cmd_run(
+    spec: Option<String>,
+    out: Option<PathBuf>,
+    set: Vec<String>,
+    threads: Option<usize>,
+) -> Result<i32> {
     let spec = spec.unwrap_or_else(|| "demo".to_string());
     let loaded = load(&spec, &set)?;
     let threads = set_threads(threads)?;
     let case = loaded.case;
-    let name = if case.name.is_empty() { "case".to_string() } else { case.name.clone() };
+    let name = if case.name.is_empty() {
+        "case".to_string()
+    } else {
+        case.name.clone()
+    };
     let out_dir = out.unwrap_or_else(|| {
         let stamp = runinfo::now_utc().replace(['-', ':'], "");
         PathBuf::from("runs").join(format!("{name}-{stamp}"))
@@ -290,13 +305,24 @@ fn cmd_check(spec: String, set: Vec<String>) -> Result<i32> {
     let d = c.derived();
     println!("{}: valid", loaded.source_name);
     println!("  particles        {} fluid + {} wall", d.n_fluid, d.n_wall);
-    println!("  dx, h            {:.4e} m, {:.4e} m (support {:.4e} m)", c.domain.dx, d.h, 2.0 * d.h);
+    println!(
+        "  dx, h            {:.4e} m, {:.4e} m (support {:.4e} m)",
+        c.domain.dx,
+        d.h,
+        2.0 * d.h
+    );
     println!("  particle mass    {:.4e} kg per m of depth", d.mass);
     println!("  nu               {:.4e} m^2/s", d.nu);
-    println!("  velocity scale   {:.4e} m/s (min of free acceleration and laminar centreline)", d.u_ref);
+    println!(
+        "  velocity scale   {:.4e} m/s (min of free acceleration and laminar centreline)",
+        d.u_ref
+    );
     println!("  Re = U H / nu    {:.4e}", d.reynolds);
     println!("  Mach = U / c     {:.4e}", d.mach);
-    println!("  dt limits        acoustic {:.4e} s, viscous {:.4e} s, force {:.4e} s", d.dt_acoustic, d.dt_viscous, d.dt_force);
+    println!(
+        "  dt limits        acoustic {:.4e} s, viscous {:.4e} s, force {:.4e} s",
+        d.dt_acoustic, d.dt_viscous, d.dt_force
+    );
     println!("  dt               {:.4e} s ({})", d.dt, d.binding.name());
     println!("  steps            about {}", d.steps_estimate);
     if d.mach > 0.1 {
@@ -309,9 +335,19 @@ fn cmd_check(spec: String, set: Vec<String>) -> Result<i32> {
     Ok(0)
 }
 
-fn cmd_bench(steps: u64, threads: Vec<usize>, repeat: usize, set: Vec<String>, json: bool) -> Result<i32> {
+fn cmd_bench(
+    steps: u64,
+    threads: Vec<usize>,
+    repeat: usize,
+    set: Vec<String>,
+    json: bool,
+) -> Result<i32> {
     let case = bench::reference_case(&set)?;
-    let threads = if threads.is_empty() { vec![1, 2] } else { threads };
+    let threads = if threads.is_empty() {
+        vec![1, 2]
+    } else {
+        threads
+    };
     let mut results = Vec::new();
     for &t in &threads {
         let mut runs = Vec::new();
@@ -341,7 +377,11 @@ fn cmd_bench(steps: u64, threads: Vec<usize>, repeat: usize, set: Vec<String>, j
 
 fn cmd_validate(which: ValidateCase) -> Result<i32> {
     match which {
-        ValidateCase::Poiseuille { set, threads, tolerance } => {
+        ValidateCase::Poiseuille {
+            set,
+            threads,
+            tolerance,
+        } => {
             let loaded = load("poiseuille", &set)?;
             set_threads(threads)?;
             let case = loaded.case;
@@ -355,20 +395,45 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
                 &mut |t| {
                     step += 1;
                     if step % 200 == 0 {
-                        rep.update(&Progress { t, t_end, step, dt: 0.0, dt_limit: case::DtLimit::Fixed, sample: None });
+                        rep.update(&Progress {
+                            t,
+                            t_end,
+                            step,
+                            dt: 0.0,
+                            dt_limit: case::DtLimit::Fixed,
+                            sample: None,
+                        });
                     }
                 },
             )?;
             rep.finish();
-            println!("Poiseuille flow (Morris 1997), L2 error of the binned u_x(y) / (F L^2 / 8 nu)");
-            println!("{:>12} {:>12} {:>10} {:>8}", "t target [s]", "t [s]", "L2 / V0", "result");
+            println!(
+                "Poiseuille flow (Morris 1997), L2 error of the binned u_x(y) / (F L^2 / 8 nu)"
+            );
+            println!(
+                "{:>12} {:>12} {:>10} {:>8}",
+                "t target [s]", "t [s]", "L2 / V0", "result"
+            );
             let mut ok = true;
             for c in &checks {
-                let tt = if c.t_target.is_infinite() { "steady".to_string() } else { format!("{:.4}", c.t_target) };
-                println!("{:>12} {:>12.5} {:>10.4} {:>8}", tt, c.t, c.l2_rel, if c.passed() { "pass" } else { "FAIL" });
+                let tt = if c.t_target.is_infinite() {
+                    "steady".to_string()
+                } else {
+                    format!("{:.4}", c.t_target)
+                };
+                println!(
+                    "{:>12} {:>12.5} {:>10.4} {:>8}",
+                    tt,
+                    c.t,
+                    c.l2_rel,
+                    if c.passed() { "pass" } else { "FAIL" }
+                );
                 ok &= c.passed();
             }
-            println!("tolerance {tolerance}: {}", if ok { "passed" } else { "FAILED" });
+            println!(
+                "tolerance {tolerance}: {}",
+                if ok { "passed" } else { "FAILED" }
+            );
             Ok(if ok { 0 } else { 1 })
         }
     }
@@ -378,10 +443,21 @@ fn main() {
     init_logging();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { case, out, set, threads } => cmd_run(case, out, set, threads),
+        Command::Run {
+            case,
+            out,
+            set,
+            threads,
+        } => cmd_run(case, out, set, threads),
         Command::Cases { action } => cmd_cases(action),
         Command::Check { case, set } => cmd_check(case, set),
-        Command::Bench { steps, threads, repeat, set, json } => cmd_bench(steps, threads, repeat, set, json),
+        Command::Bench {
+            steps,
+            threads,
+            repeat,
+            set,
+            json,
+        } => cmd_bench(steps, threads, repeat, set, json),
         Command::Validate { which } => cmd_validate(which),
     };
     match result {

@@ -40,6 +40,10 @@ pub struct Particles {
     pub ax: Vec<f64>,
     pub ay: Vec<f64>,
     pub drho: Vec<f64>,
+    /// Derived from p and ρ after every density update (not carried through the sort):
+    /// P/ρ² [m⁵/(kg s²)] and 1/ρ [m³/kg], so that the pair loop has no per-pair division by ρ.
+    pub p_over_rho2: Vec<f64>,
+    pub inv_rho: Vec<f64>,
     pub kind: Vec<Kind>,
     /// Creation index, stable under reordering.
     pub id: Vec<u32>,
@@ -72,8 +76,18 @@ impl Particles {
         self.ax.push(0.0);
         self.ay.push(0.0);
         self.drho.push(0.0);
+        self.p_over_rho2.push(0.0);
+        self.inv_rho.push(1.0 / rho);
         self.kind.push(kind);
         self.id.push(id);
+    }
+
+    /// Recomputes `p_over_rho2` and `inv_rho` of particle i from its p and ρ.
+    #[inline(always)]
+    pub fn refresh_derived(&mut self, i: usize) {
+        let inv = 1.0 / self.rho[i];
+        self.inv_rho[i] = inv;
+        self.p_over_rho2[i] = self.p[i] * inv * inv;
     }
 
     /// Number of particles of one kind.
@@ -111,6 +125,8 @@ impl Particles {
                 .for_each(|(o, &src)| *o = arr[src as usize]);
             std::mem::swap(arr, f);
         }
+        self.p_over_rho2.resize(n, 0.0);
+        self.inv_rho.resize(n, 0.0);
         let u = &mut scratch.u;
         u.resize(n, 0);
         u.par_iter_mut()

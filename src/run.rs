@@ -99,7 +99,8 @@ pub fn run(
         particle_updates_per_s: 0.0,
         divergence: None,
     };
-    info.write(dir).map_err(|e| Error::io(dir.join("run.json"), e))?;
+    info.write(dir)
+        .map_err(|e| Error::io(dir.join("run.json"), e))?;
 
     let mut sim = Simulation::new(case);
     tracing::info!(
@@ -110,7 +111,21 @@ pub fn run(
         "case '{}' set up",
         case.name
     );
-    let wall_vtp = vtk::particles_vtp(&sim.particles, Kind::Wall);
+    let wall_vtp = if sim.particles.count(Kind::Wall) > 0 {
+        vtk::particles_vtp(&sim.particles, Kind::Wall)
+    } else {
+        // Mirror walls have no particles: draw the wall lines y = 0 and y = H as points.
+        let mut lines = crate::particles::Particles::default();
+        let (nx, _) = case.fluid_lattice();
+        let rho0 = case.fluid.density;
+        for y in [0.0, case.domain.height] {
+            for i in 0..nx {
+                let x = (i as f64 + 0.5) * case.domain.dx;
+                lines.push(Kind::Wall, x, y, 0.0, rho0, 0.0);
+            }
+        }
+        vtk::particles_vtp(&lines, Kind::Wall)
+    };
     write_atomic(&dir.join("vtk").join("wall.vtp"), wall_vtp.as_bytes())
         .map_err(|e| Error::io(dir.join("vtk/wall.vtp"), e))?;
     let mut w = Writers {
@@ -133,7 +148,11 @@ pub fn run(
     let sample_every = case.output.sample_every;
     let vtk_every = case.output.vtk_every;
     let mut next_sample = sample_every;
-    let mut next_vtk = if vtk_every > 0.0 { vtk_every } else { f64::INFINITY };
+    let mut next_vtk = if vtk_every > 0.0 {
+        vtk_every
+    } else {
+        f64::INFINITY
+    };
     let mut limit = sim.dt_limit();
     let started = Instant::now();
     let n_fluid = derived.n_fluid as f64;
@@ -213,7 +232,8 @@ pub fn run(
     info.wall_s = wall_s;
     info.particle_updates_per_s = ups;
     info.ended = Some(runinfo::now_utc());
-    info.write(dir).map_err(|e| Error::io(dir.join("run.json"), e))?;
+    info.write(dir)
+        .map_err(|e| Error::io(dir.join("run.json"), e))?;
     Ok(RunReport {
         out_dir: dir.clone(),
         steps: sim.steps(),

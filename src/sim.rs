@@ -1,8 +1,8 @@
 //! The simulation state and one time step: drift, neighbor search, walls, fluid rates, kick,
 //! guards (see [`crate::integrate`] for the scheme).
 
-use crate::boundary::walls::{self, MirrorWalls, WallModel};
 use crate::boundary::periodic::wrap;
+use crate::boundary::walls::{self, MirrorWalls, WallModel};
 use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
@@ -62,6 +62,7 @@ pub struct Simulation {
     wall_buf: Vec<walls::WallState>,
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
+    pairs: rates::PairList,
     t: f64,
     step: u64,
     dt: f64,
@@ -134,6 +135,7 @@ impl Simulation {
         );
         for i in 0..particles.len() {
             particles.p[i] = eos::pressure(particles.rho[i], model.rho0, model.c2);
+            particles.refresh_derived(i);
         }
         let dtc = DtControl::new(case);
         let mut sim = Self {
@@ -146,17 +148,25 @@ impl Simulation {
             wall_buf: Vec::new(),
             rates: Vec::new(),
             density_rates: Vec::new(),
+            pairs: rates::PairList::with_stride(rates::PairList::stride_for(case.domain.h_over_dx)),
             t: 0.0,
             step: 0,
             dt: 0.0,
             dt_limit: DtLimit::Fixed,
         };
         sim.sort().expect("initial particles lie inside the domain");
+        rates::compute_density_rates(
+            &sim.model,
+            &sim.grid,
+            &sim.particles,
+            0.0,
+            &mut sim.density_rates,
+            &mut sim.pairs,
+        );
         let g = sim.body_force(0.0);
         sim.evaluate(g);
         let p = &mut sim.particles;
         let (mut v2, mut a2) = (0.0f64, 0.0f64);
-        rates::compute_density_rates(&sim.model, &sim.grid, p, 0.0, &mut sim.density_rates);
         for (i, r) in sim.rates.iter().enumerate() {
             p.ax[i] = r.ax;
             p.ay[i] = r.ay;
@@ -245,6 +255,8 @@ impl Simulation {
             &self.model,
             &self.grid,
             &self.particles,
+            &self.pairs,
+            self.case.domain.length,
             g,
             &mut self.rates,
         );
@@ -260,7 +272,9 @@ impl Simulation {
         // 1. Kick to v^{n+1/2}, drift to x^{n+1}.
         {
             let p = &mut self.particles;
-            (&mut p.x, &mut p.y, &mut p.vx, &mut p.vy, &p.ax, &p.ay, &p.kind)
+            (
+                &mut p.x, &mut p.y, &mut p.vx, &mut p.vy, &p.ax, &p.ay, &p.kind,
+            )
                 .into_par_iter()
                 .with_min_len(2048)
                 .for_each(|(x, y, vx, vy, ax, ay, kind)| {
@@ -284,6 +298,7 @@ impl Simulation {
             &self.particles,
             0.5 * dt,
             &mut self.density_rates,
+            &mut self.pairs,
         );
         {
             let p = &mut self.particles;
@@ -297,16 +312,23 @@ impl Simulation {
                 &p.ay,
                 &self.density_rates,
                 &p.kind,
+                &mut p.p_over_rho2,
+                &mut p.inv_rho,
             )
                 .into_par_iter()
                 .with_min_len(2048)
-                .for_each(|(rho, pp, drho, vx, vy, ax, ay, d, kind)| {
+                .for_each(|(rho, pp, drho, vx, vy, ax, ay, d, kind, por2, irho)| {
                     if *kind != Kind::Fluid {
+                        // Fixed wall particles keep ρ and p (Adami walls set both later).
+                        *irho = 1.0 / *rho;
+                        *por2 = *pp * *irho * *irho;
                         return;
                     }
                     *drho = *d;
                     *rho += dt * *d;
                     *pp = eos::pressure(*rho, rho0, c2);
+                    *irho = 1.0 / *rho;
+                    *por2 = *pp * *irho * *irho;
                     *vx += 0.5 * dt * *ax;
                     *vy += 0.5 * dt * *ay;
                 });

@@ -53,7 +53,12 @@ impl ProfileCheck {
 /// same particles, divided by the steady centreline velocity FL²/(8ν).
 pub fn profile_error(sim: &Simulation, bins: usize, t_exact: f64) -> f64 {
     let case = sim.case();
-    profile_error_for(sim, bins, t_exact, case.fluid.viscosity / case.fluid.density)
+    profile_error_for(
+        sim,
+        bins,
+        t_exact,
+        case.fluid.viscosity / case.fluid.density,
+    )
 }
 
 /// [`profile_error`] against the solution for kinematic viscosity `nu` [m²/s].

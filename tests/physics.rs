@@ -34,7 +34,12 @@ fn poiseuille_transient_matches_series_solution() {
     for c in &checks {
         assert!(c.passed(), "t = {}: L2 error {:.4} of V0", c.t, c.l2_rel);
         if c.t_target.is_finite() {
-            assert!((c.t - c.t_target).abs() < 1e-9, "compared at {} for {}", c.t, c.t_target);
+            assert!(
+                (c.t - c.t_target).abs() < 1e-9,
+                "compared at {} for {}",
+                c.t,
+                c.t_target
+            );
         }
     }
     // The flow has really developed: the steady check is at the end time.
@@ -54,8 +59,14 @@ fn poiseuille_error_measure_detects_wrong_viscosity() {
     let nu = nominal.fluid.viscosity / nominal.fluid.density;
     let e = validate::profile_error_for(&sim, 40, sim.time(), nu);
     let own = validate::profile_error(&sim, 40, sim.time());
-    assert!(own < 0.05, "against its own viscosity the error is small: {own}");
-    assert!(e > 0.05, "error {e} should exceed 5 % for a 20 % wrong viscosity");
+    assert!(
+        own < 0.05,
+        "against its own viscosity the error is small: {own}"
+    );
+    assert!(
+        e > 0.05,
+        "error {e} should exceed 5 % for a 20 % wrong viscosity"
+    );
 }
 
 /// A small channel with g = 0 stays at rest for 0.05 s with the interparticle force on (fluid
@@ -84,10 +95,19 @@ fn channel_at_rest_stays_at_rest() {
     let p = &sim.particles;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Fluid {
-            assert!(p.y[i] > 0.0 && p.y[i] < 0.02, "particle {} at y = {}", p.id[i], p.y[i]);
+            assert!(
+                p.y[i] > 0.0 && p.y[i] < 0.02,
+                "particle {} at y = {}",
+                p.id[i],
+                p.y[i]
+            );
         }
     }
-    assert!(s.density_error_max < 1e-3, "density error {}", s.density_error_max);
+    assert!(
+        s.density_error_max < 1e-3,
+        "density error {}",
+        s.density_error_max
+    );
 }
 
 /// The pair forces conserve momentum: without walls and body force, Σ m_a a_a = 0 to rounding
@@ -108,7 +128,14 @@ fn pair_forces_conserve_momentum() {
         for i in 0..400 {
             let x = ((i as f64 + 0.5 + 0.3 * rnd()) * dx).rem_euclid(0.4);
             let y = (j as f64 + 0.5 + 0.3 * rnd()) * dx;
-            p.push(Kind::Fluid, x, y, 1e-3 * (1.0 + 0.1 * rnd()), 1000.0 * (1.0 + 0.01 * rnd()), 1.0);
+            p.push(
+                Kind::Fluid,
+                x,
+                y,
+                1e-3 * (1.0 + 0.1 * rnd()),
+                1000.0 * (1.0 + 0.01 * rnd()),
+                1.0,
+            );
             let n = p.len() - 1;
             p.vx[n] = rnd();
             p.vy[n] = rnd();
@@ -123,7 +150,10 @@ fn pair_forces_conserve_momentum() {
         scale += p.mass[i] * p.ax[i].hypot(p.ay[i]);
     }
     assert!(scale > 1.0, "forces are not trivial: {scale}");
-    assert!(fx.abs() < 1e-12 * scale && fy.abs() < 1e-12 * scale, "net force ({fx}, {fy}) against {scale}");
+    assert!(
+        fx.abs() < 1e-12 * scale && fy.abs() < 1e-12 * scale,
+        "net force ({fx}, {fy}) against {scale}"
+    );
 }
 
 /// `series.csv` of a short channel run is identical with 1 and 2 threads.
@@ -131,40 +161,117 @@ fn pair_forces_conserve_momentum() {
 fn results_do_not_depend_on_thread_count() {
     let case = builtin(
         "channel",
-        &["domain.length=0.1", "domain.dx=2e-3", "time.t_end=0.01", "output.sample_every=5e-4"],
+        &[
+            "domain.length=0.1",
+            "domain.dx=2e-3",
+            "time.t_end=0.01",
+            "output.sample_every=5e-4",
+        ],
     );
     let mut out = Vec::new();
     for threads in [1, 2] {
         let dir = tmpdir(&format!("threads{threads}"));
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
-            run::run(&case, &RunConfig { out_dir: dir.clone(), threads }, &mut |_| {}).unwrap()
+            run::run(
+                &case,
+                &RunConfig {
+                    out_dir: dir.clone(),
+                    threads,
+                },
+                &mut |_| {},
+            )
+            .unwrap()
         });
         out.push(std::fs::read(dir.join("series.csv")).unwrap());
         std::fs::remove_dir_all(&dir).unwrap();
     }
     assert!(out[0].len() > 1000);
-    assert!(out[0] == out[1], "series.csv differs between 1 and 2 threads");
+    assert!(
+        out[0] == out[1],
+        "series.csv differs between 1 and 2 threads"
+    );
 }
 
-/// The body-force ramp drives the channel as u = ∫g dt while wall friction is small, and the
-/// momentum balance of series.csv closes.
+/// The body-force ramp drives the channel as u = ∫g dt less a small wall friction, the wall
+/// force stays below the laminar Stokes-layer value (the layer, √(νt) ≈ 0.45 mm, is thinner
+/// than dx = 2 mm, so SPH can only under-resolve it), and the momentum balance of series.csv
+/// closes.
 #[test]
 fn ramp_drives_channel_and_momentum_balances() {
-    let case = builtin("channel", &["domain.dx=2e-3", "time.t_end=0.05", "output.sample_every=5e-3"]);
+    let case = builtin(
+        "channel",
+        &[
+            "domain.dx=2e-3",
+            "time.t_end=0.05",
+            "output.sample_every=5e-3",
+        ],
+    );
     let dir = tmpdir("ramp");
-    let r = run::run(&case, &RunConfig { out_dir: dir.clone(), threads: 1 }, &mut |_| {}).unwrap();
+    let r = run::run(
+        &case,
+        &RunConfig {
+            out_dir: dir.clone(),
+            threads: 1,
+        },
+        &mut |_| {},
+    )
+    .unwrap();
     let free = case.body_force.g_x.integral(0.05);
     let u = r.last.u_mean;
-    assert!(u < free && u > 0.97 * free, "u_mean = {u}, frictionless {free}");
+    assert!(
+        u < free && u > 0.995 * free,
+        "u_mean = {u}, frictionless {free}"
+    );
+    // Laminar wall shear under a suddenly applied body force g: τ = 2ρg√(νt/π) per wall.
+    let (rho, nu, g, t) = (1000.0, 4e-6, case.body_force.g_x.at(0.05), 0.05);
+    let laminar = 2.0 * 0.4 * 2.0 * rho * g * (nu * t / std::f64::consts::PI).sqrt();
+    let wall = r.last.wall_force_x;
+    assert!(
+        wall > 0.0 && wall < laminar,
+        "wall force {wall} N/m, laminar {laminar} N/m"
+    );
     let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
-    let rows: Vec<Vec<String>> = text.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect();
-    let m_g = 36.0 * 0.8;
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
     for row in rows.iter().skip(1) {
         let res: f64 = row[19].parse().unwrap();
-        assert!(res.abs() < 1e-3 * m_g, "momentum residual {res} N/m");
+        // Against the driving force M g ≈ 29 N/m and the wall force.
+        assert!(
+            res.abs() < 1e-3 * wall,
+            "momentum residual {res} N/m, wall force {wall} N/m"
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// With fixed wall particles (Adami et al. 2012) the fluid also stays at rest, and the walls
+/// keep it in.
+#[test]
+fn particle_walls_keep_channel_at_rest() {
+    let case = builtin(
+        "channel",
+        &[
+            "domain.length=0.04",
+            "domain.height=0.02",
+            "walls.model=particles",
+            "body_force.g_x=0.0",
+            "time.t_end=0.01",
+        ],
+    );
+    let mut sim = Simulation::new(&case);
+    assert_eq!(sim.particles.count(Kind::Wall), 2 * 3 * 40);
+    while sim.time() < 0.01 - 1e-12 {
+        sim.step().unwrap();
+    }
+    let s = sim.sample();
+    assert!(s.u_max < 1e-3, "max |u| = {}", s.u_max);
 }
 
 /// A guard stops a run whose sound speed is far too small: typed error with time, step and
@@ -182,7 +289,15 @@ fn too_small_sound_speed_diverges_with_typed_error() {
         ],
     );
     let dir = tmpdir("diverge");
-    let err = run::run(&case, &RunConfig { out_dir: dir.clone(), threads: 1 }, &mut |_| {}).unwrap_err();
+    let err = run::run(
+        &case,
+        &RunConfig {
+            out_dir: dir.clone(),
+            threads: 1,
+        },
+        &mut |_| {},
+    )
+    .unwrap_err();
     let div = match err {
         fibersph::Error::Diverged(d) => d,
         e => panic!("expected divergence, got {e}"),

@@ -109,7 +109,9 @@ mod tests {
     #[test]
     fn bad_tables() {
         assert!(Schedule::Table(vec![]).check().is_err());
-        assert!(Schedule::Table(vec![[1.0, 0.0], [1.0, 2.0]]).check().is_err());
+        assert!(Schedule::Table(vec![[1.0, 0.0], [1.0, 2.0]])
+            .check()
+            .is_err());
         assert!(Schedule::Constant(f64::NAN).check().is_err());
     }
 }

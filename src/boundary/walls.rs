@@ -130,15 +130,19 @@ pub fn update_wall_states(
         &mut p.visc_vx,
         &mut p.visc_vy,
         &p.kind,
+        &mut p.p_over_rho2,
+        &mut p.inv_rho,
     )
         .into_par_iter()
         .enumerate()
         .with_min_len(4096)
-        .for_each(|(i, (pp, rho, vx, vy, kind))| {
+        .for_each(|(i, (pp, rho, vx, vy, kind, por2, irho))| {
             let s = b[i];
             if *kind == Kind::Wall {
                 *pp = s.p;
                 *rho = s.rho;
+                *irho = 1.0 / s.rho;
+                *por2 = s.p * *irho * *irho;
             }
             *vx = s.visc_vx;
             *vy = s.visc_vy;

@@ -72,10 +72,11 @@ impl Cohesion {
     }
 
     /// Acceleration scalar on a due to b: the acceleration is `coef · r_ab` [m/s²], i.e.
-    /// F^I_ab / m_a with F^I_ab = s (m_a+m_b)/2 · cos(…) · r_ab/r.
+    /// F^I_ab / m_a with F^I_ab = s (m_a+m_b)/2 · cos(…) · r_ab/r; takes m_a + m_b, 1/m_a,
+    /// r and 1/r.
     #[inline(always)]
-    pub fn accel_coef(&self, ma: f64, mb: f64, r: f64) -> f64 {
-        self.strength * 0.5 * (ma + mb) / ma * self.shape(r) / r
+    pub fn accel_coef(&self, mass_sum: f64, inv_ma: f64, r: f64, inv_r: f64) -> f64 {
+        self.strength * 0.5 * mass_sum * inv_ma * self.shape(r) * inv_r
     }
 }
 

@@ -7,24 +7,16 @@
 //! ∇_a W_ab = f·r_ab, f = (dW/dr)/r, both sums are scalars times a vector, so each function here
 //! returns the scalar; every pair term is antisymmetric in (a, b) after multiplying by m_a.
 
-/// Pressure-term scalar: the acceleration of a due to b is `coef · r_ab` [m/s²].
-/// `pa_over_rho2` = P_a/ρ_a² is computed once per particle a.
+/// Pressure-term scalar: the acceleration of a due to b is `coef · r_ab` [m/s²], with
+/// P_a/ρ_a² and P_b/ρ_b² precomputed per particle.
 #[inline(always)]
-pub fn pressure_coef(mb: f64, pa_over_rho2: f64, pb: f64, rhob: f64, f: f64) -> f64 {
-    -mb * (pa_over_rho2 + pb / (rhob * rhob)) * f
+pub fn pressure_coef(mb: f64, pa_over_rho2: f64, pb_over_rho2: f64, f: f64) -> f64 {
+    -mb * (pa_over_rho2 + pb_over_rho2) * f
 }
 
 /// Viscous-term scalar: the acceleration of a due to b is `coef · u_ab` [m/s²], with
-/// `mu_sum` = μ_a + μ_b and `eta2` = 0.01h².
+/// `mu_sum` = μ_a + μ_b, `inv_rho_ab` = 1/(ρ_a ρ_b) and `eta2` = 0.01h².
 #[inline(always)]
-pub fn viscous_coef(
-    mb: f64,
-    mu_sum: f64,
-    rhoa: f64,
-    rhob: f64,
-    r2: f64,
-    eta2: f64,
-    f: f64,
-) -> f64 {
-    mb * mu_sum * f * r2 / (rhoa * rhob * (r2 + eta2))
+pub fn viscous_coef(mb: f64, mu_sum: f64, inv_rho_ab: f64, r2: f64, eta2: f64, f: f64) -> f64 {
+    mb * mu_sum * f * r2 * inv_rho_ab / (r2 + eta2)
 }

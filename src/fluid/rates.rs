@@ -7,7 +7,8 @@
 //! mirror point.
 
 use super::{continuity, momentum, FluidModel};
-use crate::neighbors::CellGrid;
+use crate::boundary::walls::MirrorWalls;
+use crate::neighbors::{min_image, CellGrid};
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
@@ -31,11 +32,8 @@ pub enum Partners {
 #[derive(Clone, Copy)]
 struct Partner {
     mass: f64,
-    rho: f64,
-    p: f64,
-    /// Velocity in the continuity equation (9).
-    cont_vx: f64,
-    cont_vy: f64,
+    inv_rho: f64,
+    p_over_rho2: f64,
     /// Velocity in the viscous term of Eq. (12).
     visc_vx: f64,
     visc_vy: f64,
@@ -47,23 +45,30 @@ struct Partner {
 struct Own {
     vx: f64,
     vy: f64,
-    rho: f64,
+    inv_rho: f64,
     mass: f64,
+    inv_mass: f64,
     p_over_rho2: f64,
 }
 
 /// Eq. (9) for one pair at mid-step positions: (dx, dy) = r_a − r_b at the end of the drift,
 /// moved back by half a step with the pair's relative velocity.
 #[inline(always)]
-fn density_pair(m: &FluidModel, a: &Own, b: &Partner, dx: f64, dy: f64, half_dt: f64) -> f64 {
-    let (dux, duy) = (a.vx - b.cont_vx, a.vy - b.cont_vy);
+fn density_pair(
+    m: &FluidModel,
+    a: &Own,
+    b: (f64, f64, f64),
+    dx: f64,
+    dy: f64,
+    half_dt: f64,
+) -> f64 {
+    let (mb, bvx, bvy) = b;
+    let (dux, duy) = (a.vx - bvx, a.vy - bvy);
     let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
-    let r = (hx * hx + hy * hy).sqrt();
-    if r <= 0.0 {
-        return 0.0;
-    }
+    // The floor keeps the particle's own candidate (r = 0, dW/dr = 0) finite.
+    let r = (hx * hx + hy * hy).max(1e-300).sqrt();
     let f = m.kernel.dw_dr(r) / r;
-    continuity::density_rate(b.mass, dux, duy, hx, hy, f)
+    continuity::density_rate(mb, dux, duy, hx, hy, f)
 }
 
 #[inline(always)]
@@ -77,16 +82,17 @@ fn pair<const COHESION: bool>(
     acc: &mut Rate,
 ) {
     let r = r2.sqrt();
-    let f = m.kernel.dw_dr(r) / r;
+    let inv_r = 1.0 / r;
+    let f = m.kernel.dw_dr(r) * inv_r;
     // Eq. (12): pressure and viscous terms.
-    let pc = momentum::pressure_coef(b.mass, a.p_over_rho2, b.p, b.rho, f);
-    let vc = momentum::viscous_coef(b.mass, 2.0 * m.mu, a.rho, b.rho, r2, m.eta2, f);
+    let pc = momentum::pressure_coef(b.mass, a.p_over_rho2, b.p_over_rho2, f);
+    let vc = momentum::viscous_coef(b.mass, 2.0 * m.mu, a.inv_rho * b.inv_rho, r2, m.eta2, f);
     acc.ax += pc * dx + vc * (a.vx - b.visc_vx);
     acc.ay += pc * dy + vc * (a.vy - b.visc_vy);
     // Eq. (13): F^I_ab / m_a.
     if COHESION {
         if let Some(c) = &m.cohesion {
-            let cc = c.accel_coef(a.mass, b.mass, r) * b.cohesion;
+            let cc = c.accel_coef(a.mass + b.mass, a.inv_mass, r, inv_r) * b.cohesion;
             acc.ax += cc * dx;
             acc.ay += cc * dy;
         }
@@ -97,45 +103,104 @@ fn own(p: &Particles, a: usize) -> Own {
     Own {
         vx: p.vx[a],
         vy: p.vy[a],
-        rho: p.rho[a],
+        inv_rho: p.inv_rho[a],
         mass: p.mass[a],
-        p_over_rho2: p.p[a] / (p.rho[a] * p.rho[a]),
+        inv_mass: 1.0 / p.mass[a],
+        p_over_rho2: p.p_over_rho2[a],
     }
 }
 
-/// Calls `f(partner, dx, dy, r2)` for every neighbour of fluid particle a: real particles
-/// (only wall particles for [`Partners::WallsOnly`]) and, with mirror walls, the mirror
-/// images of the fluid particles near a wall. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|².
+/// Entry flag of a [`PairList`]: the partner is the image of b in the bottom wall.
+const IMAGE_BOTTOM: u32 = 1 << 31;
+/// Entry flag of a [`PairList`]: the partner is the image of b in the top wall.
+const IMAGE_TOP: u32 = 1 << 30;
+const INDEX_MASK: u32 = IMAGE_TOP - 1;
+
+/// The partners of every fluid particle, recorded by the density pass and reused by the
+/// momentum pass at the same positions (fixed stride per particle; a particle with more
+/// partners than the stride falls back to the cell scan).
+#[derive(Debug, Default, Clone)]
+pub struct PairList {
+    stride: usize,
+    count: Vec<u32>,
+    entries: Vec<u32>,
+}
+
+impl PairList {
+    /// Room for `stride` partners per particle.
+    pub fn with_stride(stride: usize) -> Self {
+        Self {
+            stride,
+            ..Self::default()
+        }
+    }
+
+    /// The stride for smoothing length over spacing `h_over_dx`: twice the lattice
+    /// neighbours of a support circle, plus a margin.
+    pub fn stride_for(h_over_dx: f64) -> usize {
+        (2.0 * std::f64::consts::PI * (2.0 * h_over_dx).powi(2)).ceil() as usize * 2 + 8
+    }
+
+    /// Partners listed (every entry of all particles) [-]; for diagnostics.
+    pub fn total(&self) -> usize {
+        self.count.iter().map(|&c| c as usize).sum()
+    }
+}
+
 #[inline(always)]
-fn for_each_partner(
+fn real_partner(p: &Particles, b: usize) -> Partner {
+    Partner {
+        mass: p.mass[b],
+        inv_rho: p.inv_rho[b],
+        p_over_rho2: p.p_over_rho2[b],
+        visc_vx: p.visc_vx[b],
+        visc_vy: p.visc_vy[b],
+        cohesion: p.cohesion[b],
+    }
+}
+
+/// The mirror image of fluid particle b in the wall at `wall_y`.
+#[inline(always)]
+fn image_partner(p: &Particles, b: usize, wall_y: f64, w: &MirrorWalls) -> Partner {
+    Partner {
+        mass: p.mass[b],
+        inv_rho: p.inv_rho[b],
+        // Hydrostatic correction for g_y: p(y') = p_b + ρ_b g_y (y' − y_b), so
+        // p'/ρ_b² = p_b/ρ_b² + 2 g_y (H_wall − y_b)/ρ_b.
+        p_over_rho2: p.p_over_rho2[b] + 2.0 * w.g_y * (wall_y - p.y[b]) * p.inv_rho[b],
+        visc_vx: -p.vx[b],
+        visc_vy: -p.vy[b],
+        cohesion: w.cohesion,
+    }
+}
+
+/// Calls `f(code, dx, dy, r2)` for every neighbour of fluid particle a found by the cell
+/// scan: real particles (only wall particles for [`Partners::WallsOnly`]) and, with mirror
+/// walls, the mirror images of the fluid particles near a wall. (dx, dy) = r_a − r_b,
+/// r2 = |r_a − r_b|²; `code` is the [`PairList`] entry (index and image flag).
+#[inline(always)]
+fn scan_partners(
     m: &FluidModel,
     grid: &CellGrid,
     p: &Particles,
     a: usize,
     partners: Partners,
-    mut f: impl FnMut(&Partner, f64, f64, f64),
+    mut f: impl FnMut(u32, f64, f64, f64),
 ) {
     grid.for_each_neighbor(a, &p.x, &p.y, |b, dx, dy, r2| {
         if partners == Partners::WallsOnly && p.kind[b] != Kind::Wall {
             return;
         }
-        let partner = Partner {
-            mass: p.mass[b],
-            rho: p.rho[b],
-            p: p.p[b],
-            cont_vx: p.vx[b],
-            cont_vy: p.vy[b],
-            visc_vx: p.visc_vx[b],
-            visc_vy: p.visc_vy[b],
-            cohesion: p.cohesion[b],
-        };
-        f(&partner, dx, dy, r2);
+        f(b as u32, dx, dy, r2);
     });
     if let Some(w) = &m.mirror {
         let (xa, ya) = (p.x[a], p.y[a]);
         let support = m.kernel.support();
         // Bottom wall y = 0: images at (x_b, −y_b); top wall y = H: at (x_b, 2H − y_b).
-        for (near, wall_y) in [(ya < support, 0.0), (ya > w.height - support, w.height)] {
+        for (near, wall_y, flag) in [
+            (ya < support, 0.0, IMAGE_BOTTOM),
+            (ya > w.height - support, w.height, IMAGE_TOP),
+        ] {
             if !near {
                 continue;
             }
@@ -143,20 +208,69 @@ fn for_each_partner(
                 if p.kind[b] != Kind::Fluid {
                     return;
                 }
-                let partner = Partner {
-                    mass: p.mass[b],
-                    rho: p.rho[b],
-                    // Hydrostatic correction for g_y: p(y') = p_b + ρ_b g_y (y' − y_b).
-                    p: p.p[b] + 2.0 * p.rho[b] * w.g_y * (wall_y - p.y[b]),
-                    cont_vx: p.vx[b],
-                    cont_vy: -p.vy[b],
-                    visc_vx: -p.vx[b],
-                    visc_vy: -p.vy[b],
-                    cohesion: w.cohesion,
-                };
                 // r_a − r_image = (dx, −dyq) with dyq = y_query − y_b.
-                f(&partner, dx, -dyq, r2);
+                f(b as u32 | flag, dx, -dyq, r2);
             });
+        }
+    }
+}
+
+#[inline(always)]
+fn wall_of(code: u32, w: &MirrorWalls) -> f64 {
+    if code & IMAGE_BOTTOM != 0 {
+        0.0
+    } else {
+        w.height
+    }
+}
+
+/// The partner of a [`PairList`] entry.
+#[inline(always)]
+fn partner_of(m: &FluidModel, p: &Particles, code: u32) -> Partner {
+    let b = (code & INDEX_MASK) as usize;
+    match &m.mirror {
+        Some(w) if code & (IMAGE_BOTTOM | IMAGE_TOP) != 0 => {
+            image_partner(p, b, wall_of(code, w), w)
+        }
+        _ => real_partner(p, b),
+    }
+}
+
+/// Mass and continuity velocity of the partner of a [`PairList`] entry (Eq. 9 needs no
+/// more).
+#[inline(always)]
+fn continuity_partner_of(p: &Particles, code: u32) -> (f64, f64, f64) {
+    let b = (code & INDEX_MASK) as usize;
+    let vy = p.vy[b];
+    let vy = if code & (IMAGE_BOTTOM | IMAGE_TOP) != 0 {
+        -vy
+    } else {
+        vy
+    };
+    (p.mass[b], p.vx[b], vy)
+}
+
+/// Calls `f(partner, dx, dy, r2)` for the listed partners of particle a.
+#[inline(always)]
+fn list_partners(
+    m: &FluidModel,
+    length: f64,
+    p: &Particles,
+    a: usize,
+    entries: &[u32],
+    mut f: impl FnMut(&Partner, f64, f64, f64),
+) {
+    let (xa, ya) = (p.x[a], p.y[a]);
+    for &code in entries {
+        let b = (code & INDEX_MASK) as usize;
+        let dx = min_image(xa - p.x[b], length);
+        if code & (IMAGE_BOTTOM | IMAGE_TOP) == 0 {
+            let dy = ya - p.y[b];
+            f(&real_partner(p, b), dx, dy, dx * dx + dy * dy);
+        } else if let Some(w) = &m.mirror {
+            let wall_y = wall_of(code, w);
+            let dy = ya - (2.0 * wall_y - p.y[b]);
+            f(&image_partner(p, b, wall_y, w), dx, dy, dx * dx + dy * dy);
         }
     }
 }
@@ -173,51 +287,120 @@ pub fn fluid_particle_rate<const COHESION: bool>(
 ) -> Rate {
     let own = own(p, a);
     let mut acc = Rate::default();
-    for_each_partner(m, grid, p, a, partners, |b, dx, dy, r2| {
-        pair::<COHESION>(m, &own, b, dx, dy, r2, &mut acc)
+    scan_partners(m, grid, p, a, partners, |code, dx, dy, r2| {
+        pair::<COHESION>(m, &own, &partner_of(m, p, code), dx, dy, r2, &mut acc)
     });
     acc
 }
 
 /// dρ/dt of every fluid particle by Eq. (9) into `out` [kg/(m³ s)] (zero for others), with
 /// the current velocities and the pair geometry moved back by `half_dt` [s] along them (the
-/// mid-step positions of the integrator, see [`crate::integrate`]).
+/// mid-step positions of the integrator, see [`crate::integrate`]). Records the partners in
+/// `list` for [`compute_rates`] at the same positions.
 pub fn compute_density_rates(
     m: &FluidModel,
     grid: &CellGrid,
     p: &Particles,
     half_dt: f64,
     out: &mut Vec<f64>,
+    list: &mut PairList,
 ) {
-    out.resize(p.len(), 0.0);
-    out.par_iter_mut()
+    let n = p.len();
+    let stride = list.stride;
+    out.resize(n, 0.0);
+    list.count.resize(n, 0);
+    list.entries.resize(n * stride, 0);
+    (
+        out.par_iter_mut(),
+        list.count.par_iter_mut(),
+        list.entries.par_chunks_mut(stride),
+    )
+        .into_par_iter()
         .enumerate()
         .with_min_len(256)
-        .for_each(|(a, o)| {
+        .for_each(|(a, (o, count, slots))| {
             *o = 0.0;
+            *count = 0;
             if p.kind[a] != Kind::Fluid {
                 return;
             }
             let own = own(p, a);
-            let mut d = 0.0;
-            for_each_partner(m, grid, p, a, Partners::All, |b, dx, dy, _| {
-                d += density_pair(m, &own, b, dx, dy, half_dt);
+            let support2 = grid.support2();
+            let (mut d, mut k) = (0.0, 0usize);
+            // Branch-free over the candidates: the kernel is zero outside the support, and a
+            // candidate is recorded by always writing its slot and advancing only if inside.
+            let mut visit = |code: u32, dx: f64, dy: f64, r2: f64| {
+                let inside = r2 < support2 && r2 > 0.0;
+                let b = continuity_partner_of(p, code);
+                let c = density_pair(m, &own, b, dx, dy, half_dt);
+                d += if inside { c } else { 0.0 };
+                slots[k.min(stride - 1)] = code;
+                k += usize::from(inside);
+            };
+            let (xa, ya) = (p.x[a], p.y[a]);
+            grid.for_each_candidate(xa, ya, &p.x, &p.y, |b, dx, dy, r2| {
+                visit(b as u32, dx, dy, r2)
             });
+            if let Some(w) = &m.mirror {
+                let support = m.kernel.support();
+                for (near, wall_y, flag) in [
+                    (ya < support, 0.0, IMAGE_BOTTOM),
+                    (ya > w.height - support, w.height, IMAGE_TOP),
+                ] {
+                    if near {
+                        // Images of fluid particles only; r_a − r_image = (dx, −dyq).
+                        grid.for_each_candidate(
+                            xa,
+                            2.0 * wall_y - ya,
+                            &p.x,
+                            &p.y,
+                            |b, dx, dyq, r2| {
+                                let r2 = if p.kind[b] == Kind::Fluid {
+                                    r2
+                                } else {
+                                    f64::INFINITY
+                                };
+                                visit(b as u32 | flag, dx, -dyq, r2)
+                            },
+                        );
+                    }
+                }
+            }
             *o = d;
+            // More partners than slots: the momentum pass scans the cells instead.
+            *count = if k <= stride { k as u32 } else { u32::MAX };
         });
 }
 
-/// Evaluates the rates of every fluid particle into `out` (others get zero), adding the body
-/// force `g` [m/s²].
+/// Evaluates the acceleration of every fluid particle into `out` (others get zero) over the
+/// partners that [`compute_density_rates`] listed at the same positions, adding the body force
+/// `g` [m/s²]. `length` is the period in x [m].
 pub fn compute_rates(
     m: &FluidModel,
     grid: &CellGrid,
     p: &Particles,
+    list: &PairList,
+    length: f64,
     g: (f64, f64),
     out: &mut Vec<Rate>,
 ) {
+    fn listed<const COHESION: bool>(
+        m: &FluidModel,
+        length: f64,
+        p: &Particles,
+        a: usize,
+        entries: &[u32],
+    ) -> Rate {
+        let own = own(p, a);
+        let mut acc = Rate::default();
+        list_partners(m, length, p, a, entries, |b, dx, dy, r2| {
+            pair::<COHESION>(m, &own, b, dx, dy, r2, &mut acc)
+        });
+        acc
+    }
     out.resize(p.len(), Rate::default());
     let with_cohesion = m.cohesion.is_some();
+    let stride = list.stride;
     out.par_iter_mut()
         .enumerate()
         .with_min_len(256)
@@ -226,10 +409,20 @@ pub fn compute_rates(
                 *o = Rate::default();
                 return;
             }
-            let mut r = if with_cohesion {
-                fluid_particle_rate::<true>(m, grid, p, a, Partners::All)
+            let count = list.count[a];
+            let mut r = if count == u32::MAX {
+                if with_cohesion {
+                    fluid_particle_rate::<true>(m, grid, p, a, Partners::All)
+                } else {
+                    fluid_particle_rate::<false>(m, grid, p, a, Partners::All)
+                }
             } else {
-                fluid_particle_rate::<false>(m, grid, p, a, Partners::All)
+                let entries = &list.entries[a * stride..a * stride + count as usize];
+                if with_cohesion {
+                    listed::<true>(m, length, p, a, entries)
+                } else {
+                    listed::<false>(m, length, p, a, entries)
+                }
             };
             r.ax += g.0;
             r.ay += g.1;

@@ -9,9 +9,19 @@ use std::path::{Path, PathBuf};
 
 /// One data array of a `.vtp` file.
 enum Array<'a> {
-    F64 { name: &'a str, comps: usize, data: Vec<f64> },
-    U32 { name: &'a str, data: Vec<u32> },
-    U8 { name: &'a str, data: Vec<u8> },
+    F64 {
+        name: &'a str,
+        comps: usize,
+        data: Vec<f64>,
+    },
+    U32 {
+        name: &'a str,
+        data: Vec<u32>,
+    },
+    U8 {
+        name: &'a str,
+        data: Vec<u8>,
+    },
 }
 
 fn encode(bytes: &[u8]) -> String {
@@ -32,7 +42,12 @@ fn data_array(out: &mut String, a: &Array) {
             "UInt32",
             *name,
             1,
-            encode(&data.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>()),
+            encode(
+                &data
+                    .iter()
+                    .flat_map(|x| x.to_le_bytes())
+                    .collect::<Vec<_>>(),
+            ),
         ),
         Array::U8 { name, data } => ("UInt8", *name, 1, encode(data)),
     };
@@ -47,7 +62,11 @@ fn polydata(xy: &[(f64, f64)], arrays: &[Array], polyline: bool) -> String {
     let n = xy.len();
     let mut s = String::with_capacity(64 * n + 1024);
     s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n");
-    let (verts, lines) = if polyline { (0, usize::from(n > 1)) } else { (n, 0) };
+    let (verts, lines) = if polyline {
+        (0, usize::from(n > 1))
+    } else {
+        (n, 0)
+    };
     let _ = writeln!(
         s,
         "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{verts}\" NumberOfLines=\"{lines}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
@@ -70,8 +89,20 @@ fn polydata(xy: &[(f64, f64)], arrays: &[Array], polyline: bool) -> String {
     let conn: Vec<u32> = (0..n as u32).collect();
     let cell = |s: &mut String, tag: &str, offsets: Vec<u32>| {
         let _ = writeln!(s, "<{tag}>");
-        data_array(s, &Array::U32 { name: "connectivity", data: conn.clone() });
-        data_array(s, &Array::U32 { name: "offsets", data: offsets });
+        data_array(
+            s,
+            &Array::U32 {
+                name: "connectivity",
+                data: conn.clone(),
+            },
+        );
+        data_array(
+            s,
+            &Array::U32 {
+                name: "offsets",
+                data: offsets,
+            },
+        );
         let _ = writeln!(s, "</{tag}>");
     };
     if polyline {
@@ -186,12 +217,17 @@ mod tests {
         p.push(Kind::Fluid, 0.5, 0.6, 1e-3, 1000.0, 1.0);
         let s = particles_vtp(&p, Kind::Fluid);
         assert!(s.contains("NumberOfPoints=\"2\""));
-        assert_eq!(s.matches("<DataArray").count(), s.matches("</DataArray>").count());
+        assert_eq!(
+            s.matches("<DataArray").count(),
+            s.matches("</DataArray>").count()
+        );
         // Points decode back to (0.1, 0.2, 0), (0.5, 0.6, 0).
         let start = s.find("Name=\"Points\"").unwrap();
         let body = &s[start..];
         let b64 = &body[body.find('>').unwrap() + 1..body.find("</DataArray>").unwrap()];
-        let raw = base64::engine::general_purpose::STANDARD.decode(b64).unwrap();
+        let raw = base64::engine::general_purpose::STANDARD
+            .decode(b64)
+            .unwrap();
         assert_eq!(u64::from_le_bytes(raw[..8].try_into().unwrap()), 48);
         let v: Vec<f64> = raw[8..]
             .chunks(8)
