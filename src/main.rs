@@ -152,7 +152,7 @@ fn load(spec: &str, set: &[String]) -> Result<LoadedCase> {
     Ok(case::load(spec, set)?)
 }
 
-fn new_bar(t_end: f64) -> ProgressBar {
+fn new_bar() -> ProgressBar {
     let bar = if std::io::stderr().is_terminal() {
         ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr())
     } else {
@@ -162,7 +162,6 @@ fn new_bar(t_end: f64) -> ProgressBar {
         ProgressStyle::with_template("{bar:30.cyan/blue} {percent:>3}% {msg} ETA {eta}")
             .expect("valid template"),
     );
-    let _ = t_end;
     *BAR.get_or_init(|| Mutex::new(None))
         .lock()
         .expect("bar lock") = Some(bar.clone());
@@ -177,9 +176,9 @@ struct Reporter {
 }
 
 impl Reporter {
-    fn new(t_end: f64) -> Self {
+    fn new() -> Self {
         Self {
-            bar: new_bar(t_end),
+            bar: new_bar(),
             start: Instant::now(),
             last_draw: Instant::now(),
         }
@@ -248,7 +247,7 @@ fn cmd_run(
         threads,
         out_dir.display()
     );
-    let mut rep = Reporter::new(case.time.t_end);
+    let mut rep = Reporter::new();
     let result = run::run(
         &case,
         &RunConfig {
@@ -385,7 +384,7 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             let loaded = load("poiseuille", &set)?;
             set_threads(threads)?;
             let case = loaded.case;
-            let mut rep = Reporter::new(case.time.t_end);
+            let mut rep = Reporter::new();
             let t_end = case.time.t_end;
             let mut step = 0u64;
             let checks = validate::poiseuille(

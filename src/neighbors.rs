@@ -218,40 +218,6 @@ impl CellGrid {
         }
     }
 
-    /// Calls `f(b, dx, dy, r2)` for every candidate b of the cells around the point (xq, yq),
-    /// *without* the distance test (r2 may exceed the support, and b may be the particle at
-    /// the point itself, with r2 = 0): for branch-free pair loops whose kernel vanishes
-    /// outside the support. Nothing is visited for a point outside the band.
-    #[inline(always)]
-    pub fn for_each_candidate(
-        &self,
-        xq: f64,
-        yq: f64,
-        x: &[f64],
-        y: &[f64],
-        mut f: impl FnMut(usize, f64, f64, f64),
-    ) {
-        let Some(cell) = self.cell_index(xq, yq) else {
-            return;
-        };
-        let mut spans = [Span {
-            start: 0,
-            end: 0,
-            shift: 0.0,
-        }; 18];
-        let ns = self.spans(cell, &mut spans);
-        for s in &spans[..ns] {
-            let (start, end) = (s.start as usize, s.end as usize);
-            let xs = &x[start..end];
-            let ys = &y[start..end];
-            for (j, (&xb, &yb)) in xs.iter().zip(ys).enumerate() {
-                let dx = xq - (xb + s.shift);
-                let dy = yq - yb;
-                f(start + j, dx, dy, dx * dx + dy * dy);
-            }
-        }
-    }
-
     #[inline(always)]
     fn scan(
         &self,

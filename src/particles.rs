@@ -6,10 +6,13 @@
 //! so outputs and diagnostics can be written in a stable order whatever the current sort.
 
 /// What a particle is. Fluid particles move; wall particles are fixed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
 #[repr(u8)]
 pub enum Kind {
     /// A weakly compressible fluid particle (Eqs. 9, 11, 12).
+    #[default]
     Fluid = 0,
     /// A fixed wall particle (Adami et al. 2012 boundary, see [`crate::boundary::walls`]).
     Wall = 1,
@@ -95,58 +98,83 @@ impl Particles {
         self.kind.iter().filter(|&&k| k == kind).count()
     }
 
-    /// Applies the permutation `perm` (new index i takes old index perm[i]) to every array,
-    /// using `scratch_f`/`scratch_u` as buffers so that no allocation happens per call once the
-    /// buffers have grown.
+    /// Applies the permutation `perm` (new index i takes old index perm[i]) to the state
+    /// arrays. The derived arrays (`p`, `p_over_rho2`, `inv_rho`, `visc_vx`, `visc_vy`,
+    /// `drho`) are not carried: a step recomputes them after the sort, before any use.
+    ///
+    /// Between two steps few particles change cell, so only the entries that move are
+    /// copied, unless more than an eighth do. `scratch` holds the buffers, so no allocation
+    /// happens once they have grown.
     pub fn permute(&mut self, perm: &[u32], scratch: &mut PermuteScratch) {
-        use rayon::prelude::*;
         let n = self.len();
         debug_assert_eq!(perm.len(), n);
-        let f = &mut scratch.f;
-        f.resize(n, 0.0);
+        scratch.moved.clear();
+        scratch
+            .moved
+            .extend((0..n as u32).filter(|&i| perm[i as usize] != i));
+        if scratch.moved.is_empty() {
+            return;
+        }
+        let sparse = scratch.moved.len() <= n / 8;
+        let moved = &scratch.moved;
         for arr in [
             &mut self.x,
             &mut self.y,
             &mut self.vx,
             &mut self.vy,
-            &mut self.visc_vx,
-            &mut self.visc_vy,
             &mut self.rho,
-            &mut self.p,
             &mut self.mass,
             &mut self.cohesion,
             &mut self.ax,
             &mut self.ay,
+        ] {
+            apply(arr, perm, moved, sparse, &mut scratch.f);
+        }
+        apply(&mut self.id, perm, moved, sparse, &mut scratch.u);
+        apply(&mut self.kind, perm, moved, sparse, &mut scratch.k);
+        for arr in [
+            &mut self.p,
+            &mut self.p_over_rho2,
+            &mut self.inv_rho,
+            &mut self.visc_vx,
+            &mut self.visc_vy,
             &mut self.drho,
         ] {
-            f.par_iter_mut()
-                .zip(perm.par_iter())
-                .with_min_len(4096)
-                .for_each(|(o, &src)| *o = arr[src as usize]);
-            std::mem::swap(arr, f);
+            arr.resize(n, 0.0);
         }
-        self.p_over_rho2.resize(n, 0.0);
-        self.inv_rho.resize(n, 0.0);
-        let u = &mut scratch.u;
-        u.resize(n, 0);
-        u.par_iter_mut()
+    }
+}
+
+/// `arr[i] = old arr[perm[i]]` for every i, touching only the indices in `moved` when
+/// `sparse` (the others have perm[i] = i).
+fn apply<T: Copy + Send + Sync + Default>(
+    arr: &mut Vec<T>,
+    perm: &[u32],
+    moved: &[u32],
+    sparse: bool,
+    buf: &mut Vec<T>,
+) {
+    use rayon::prelude::*;
+    buf.clear();
+    if sparse {
+        buf.extend(moved.iter().map(|&i| arr[perm[i as usize] as usize]));
+        for (&i, &v) in moved.iter().zip(buf.iter()) {
+            arr[i as usize] = v;
+        }
+    } else {
+        buf.resize(arr.len(), T::default());
+        buf.par_iter_mut()
             .zip(perm.par_iter())
             .with_min_len(4096)
-            .for_each(|(o, &src)| *o = self.id[src as usize]);
-        std::mem::swap(&mut self.id, u);
-        let k = &mut scratch.k;
-        k.resize(n, Kind::Fluid);
-        k.par_iter_mut()
-            .zip(perm.par_iter())
-            .with_min_len(4096)
-            .for_each(|(o, &src)| *o = self.kind[src as usize]);
-        std::mem::swap(&mut self.kind, k);
+            .for_each(|(o, &src)| *o = arr[src as usize]);
+        std::mem::swap(arr, buf);
     }
 }
 
 /// Reusable buffers for [`Particles::permute`].
 #[derive(Debug, Default, Clone)]
 pub struct PermuteScratch {
+    moved: Vec<u32>,
     f: Vec<f64>,
     u: Vec<u32>,
     k: Vec<Kind>,

@@ -104,7 +104,7 @@ impl Simulation {
     }
 
     /// Sets up a simulation from given particles (positions inside the domain, x in [0, L)).
-    pub fn from_particles(case: &Case, mut particles: Particles) -> Self {
+    pub fn from_particles(case: &Case, particles: Particles) -> Self {
         let h = case.h();
         let support = 2.0 * h;
         let cohesion = case
@@ -133,10 +133,6 @@ impl Simulation {
             support,
             CELL_REACH,
         );
-        for i in 0..particles.len() {
-            particles.p[i] = eos::pressure(particles.rho[i], model.rho0, model.c2);
-            particles.refresh_derived(i);
-        }
         let dtc = DtControl::new(case);
         let mut sim = Self {
             case: case.clone(),
@@ -155,6 +151,11 @@ impl Simulation {
             dt_limit: DtLimit::Fixed,
         };
         sim.sort().expect("initial particles lie inside the domain");
+        let p = &mut sim.particles;
+        for i in 0..p.len() {
+            p.p[i] = eos::pressure(p.rho[i], sim.model.rho0, sim.model.c2);
+            p.refresh_derived(i);
+        }
         rates::compute_density_rates(
             &sim.model,
             &sim.grid,

@@ -15,8 +15,8 @@ pub fn pressure_coef(mb: f64, pa_over_rho2: f64, pb_over_rho2: f64, f: f64) -> f
 }
 
 /// Viscous-term scalar: the acceleration of a due to b is `coef · u_ab` [m/s²], with
-/// `mu_sum` = μ_a + μ_b, `inv_rho_ab` = 1/(ρ_a ρ_b) and `eta2` = 0.01h².
+/// `mu_sum` = μ_a + μ_b, `inv_rho_ab` = 1/(ρ_a ρ_b) and `inv_reg` = 1/(r² + 0.01h²).
 #[inline(always)]
-pub fn viscous_coef(mb: f64, mu_sum: f64, inv_rho_ab: f64, r2: f64, eta2: f64, f: f64) -> f64 {
-    mb * mu_sum * f * r2 * inv_rho_ab / (r2 + eta2)
+pub fn viscous_coef(mb: f64, mu_sum: f64, inv_rho_ab: f64, r2: f64, inv_reg: f64, f: f64) -> f64 {
+    mb * mu_sum * f * r2 * inv_rho_ab * inv_reg
 }

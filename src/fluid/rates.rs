@@ -79,24 +79,27 @@ fn pair<const COHESION: bool>(
     dx: f64,
     dy: f64,
     r2: f64,
-    acc: &mut Rate,
-) {
+) -> (f64, f64) {
     let r = r2.sqrt();
-    let inv_r = 1.0 / r;
+    // One division for both 1/r and 1/(r² + 0.01h²).
+    let reg = r2 + m.eta2;
+    let inv = 1.0 / (r * reg);
+    let inv_r = reg * inv;
     let f = m.kernel.dw_dr(r) * inv_r;
     // Eq. (12): pressure and viscous terms.
     let pc = momentum::pressure_coef(b.mass, a.p_over_rho2, b.p_over_rho2, f);
-    let vc = momentum::viscous_coef(b.mass, 2.0 * m.mu, a.inv_rho * b.inv_rho, r2, m.eta2, f);
-    acc.ax += pc * dx + vc * (a.vx - b.visc_vx);
-    acc.ay += pc * dy + vc * (a.vy - b.visc_vy);
+    let vc = momentum::viscous_coef(b.mass, 2.0 * m.mu, a.inv_rho * b.inv_rho, r2, r * inv, f);
+    let mut ax = pc * dx + vc * (a.vx - b.visc_vx);
+    let mut ay = pc * dy + vc * (a.vy - b.visc_vy);
     // Eq. (13): F^I_ab / m_a.
     if COHESION {
         if let Some(c) = &m.cohesion {
             let cc = c.accel_coef(a.mass + b.mass, a.inv_mass, r, inv_r) * b.cohesion;
-            acc.ax += cc * dx;
-            acc.ay += cc * dy;
+            ax += cc * dx;
+            ay += cc * dy;
         }
     }
+    (ax, ay)
 }
 
 fn own(p: &Particles, a: usize) -> Own {
@@ -250,28 +253,25 @@ fn continuity_partner_of(p: &Particles, code: u32) -> (f64, f64, f64) {
     (p.mass[b], p.vx[b], vy)
 }
 
-/// Calls `f(partner, dx, dy, r2)` for the listed partners of particle a.
+/// The partner of a [`PairList`] entry of the particle at (xa, ya) and r_a − r_b.
 #[inline(always)]
-fn list_partners(
+fn listed_partner(
     m: &FluidModel,
     length: f64,
     p: &Particles,
-    a: usize,
-    entries: &[u32],
-    mut f: impl FnMut(&Partner, f64, f64, f64),
-) {
-    let (xa, ya) = (p.x[a], p.y[a]);
-    for &code in entries {
-        let b = (code & INDEX_MASK) as usize;
-        let dx = min_image(xa - p.x[b], length);
-        if code & (IMAGE_BOTTOM | IMAGE_TOP) == 0 {
-            let dy = ya - p.y[b];
-            f(&real_partner(p, b), dx, dy, dx * dx + dy * dy);
-        } else if let Some(w) = &m.mirror {
+    xa: f64,
+    ya: f64,
+    code: u32,
+) -> (Partner, f64, f64) {
+    let b = (code & INDEX_MASK) as usize;
+    let dx = min_image(xa - p.x[b], length);
+    match &m.mirror {
+        Some(w) if code & (IMAGE_BOTTOM | IMAGE_TOP) != 0 => {
             let wall_y = wall_of(code, w);
             let dy = ya - (2.0 * wall_y - p.y[b]);
-            f(&image_partner(p, b, wall_y, w), dx, dy, dx * dx + dy * dy);
+            (image_partner(p, b, wall_y, w), dx, dy)
         }
+        _ => (real_partner(p, b), dx, ya - p.y[b]),
     }
 }
 
@@ -288,7 +288,9 @@ pub fn fluid_particle_rate<const COHESION: bool>(
     let own = own(p, a);
     let mut acc = Rate::default();
     scan_partners(m, grid, p, a, partners, |code, dx, dy, r2| {
-        pair::<COHESION>(m, &own, &partner_of(m, p, code), dx, dy, r2, &mut acc)
+        let (ax, ay) = pair::<COHESION>(m, &own, &partner_of(m, p, code), dx, dy, r2);
+        acc.ax += ax;
+        acc.ay += ay;
     });
     acc
 }
@@ -325,47 +327,14 @@ pub fn compute_density_rates(
                 return;
             }
             let own = own(p, a);
-            let support2 = grid.support2();
             let (mut d, mut k) = (0.0, 0usize);
-            // Branch-free over the candidates: the kernel is zero outside the support, and a
-            // candidate is recorded by always writing its slot and advancing only if inside.
-            let mut visit = |code: u32, dx: f64, dy: f64, r2: f64| {
-                let inside = r2 < support2 && r2 > 0.0;
-                let b = continuity_partner_of(p, code);
-                let c = density_pair(m, &own, b, dx, dy, half_dt);
-                d += if inside { c } else { 0.0 };
-                slots[k.min(stride - 1)] = code;
-                k += usize::from(inside);
-            };
-            let (xa, ya) = (p.x[a], p.y[a]);
-            grid.for_each_candidate(xa, ya, &p.x, &p.y, |b, dx, dy, r2| {
-                visit(b as u32, dx, dy, r2)
-            });
-            if let Some(w) = &m.mirror {
-                let support = m.kernel.support();
-                for (near, wall_y, flag) in [
-                    (ya < support, 0.0, IMAGE_BOTTOM),
-                    (ya > w.height - support, w.height, IMAGE_TOP),
-                ] {
-                    if near {
-                        // Images of fluid particles only; r_a − r_image = (dx, −dyq).
-                        grid.for_each_candidate(
-                            xa,
-                            2.0 * wall_y - ya,
-                            &p.x,
-                            &p.y,
-                            |b, dx, dyq, r2| {
-                                let r2 = if p.kind[b] == Kind::Fluid {
-                                    r2
-                                } else {
-                                    f64::INFINITY
-                                };
-                                visit(b as u32 | flag, dx, -dyq, r2)
-                            },
-                        );
-                    }
+            scan_partners(m, grid, p, a, Partners::All, |code, dx, dy, _| {
+                d += density_pair(m, &own, continuity_partner_of(p, code), dx, dy, half_dt);
+                if k < stride {
+                    slots[k] = code;
                 }
-            }
+                k += 1;
+            });
             *o = d;
             // More partners than slots: the momentum pass scans the cells instead.
             *count = if k <= stride { k as u32 } else { u32::MAX };
@@ -392,11 +361,15 @@ pub fn compute_rates(
         entries: &[u32],
     ) -> Rate {
         let own = own(p, a);
-        let mut acc = Rate::default();
-        list_partners(m, length, p, a, entries, |b, dx, dy, r2| {
-            pair::<COHESION>(m, &own, b, dx, dy, r2, &mut acc)
-        });
-        acc
+        let (xa, ya) = (p.x[a], p.y[a]);
+        let (mut ax, mut ay) = (0.0, 0.0);
+        for &code in entries {
+            let (partner, dx, dy) = listed_partner(m, length, p, xa, ya, code);
+            let (fx, fy) = pair::<COHESION>(m, &own, &partner, dx, dy, dx * dx + dy * dy);
+            ax += fx;
+            ay += fy;
+        }
+        Rate { ax, ay }
     }
     out.resize(p.len(), Rate::default());
     let with_cohesion = m.cohesion.is_some();
