@@ -30,6 +30,16 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
         "the paper's channel without a fiber: 0.4 m x 0.09 m, dx = 1 mm, Eq. (2) ramp",
         include_str!("../cases/channel.toml"),
     ),
+    (
+        "cantilever",
+        "clamped 4 cm fiber under a tip load alpha = P L^2/EI, damped to equilibrium, no fluid",
+        include_str!("../cases/cantilever.toml"),
+    ),
+    (
+        "vibration",
+        "the paper's 5 cm fiber, midpoint fixed, vibrating freely in vacuum",
+        include_str!("../cases/vibration.toml"),
+    ),
 ];
 
 /// A simulation case. See `fibersph cases show channel` for every key with its unit, default
@@ -59,6 +69,202 @@ pub struct Case {
     pub output: Output,
     #[serde(default)]
     pub guards: Guards,
+    /// Fibers (EBG chains), `[[fiber]]` tables; none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fiber: Vec<FiberCase>,
+    /// External loads on fibers, for validation cases.
+    #[serde(default)]
+    pub load: Load,
+}
+
+/// How a fiber is held (physics.md §2.6, §2.7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Constraint {
+    /// Nothing held.
+    Free,
+    /// The paper's fixed midpoint: the centre particle for an odd count, the two central ones
+    /// for an even count (which also fixes the tangent there).
+    Midpoint,
+    /// The start is clamped: particles 0 and 1 held, the clamp point at their midpoint
+    /// (position and tangent held there).
+    ClampedStart,
+    /// Every particle held (the paper's rigid 2.0 cm fiber).
+    Rigid,
+}
+
+/// Tension stiffness: a number [N per m of depth] or "auto".
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Stiffness {
+    Value(f64),
+    Auto(AutoWord),
+}
+
+/// One fiber: a straight chain of particles at rest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiberCase {
+    /// Length L [m] (first to last particle, or clamp point to last particle for
+    /// `clamped-start`). > 0.
+    pub length: f64,
+    /// Number of particles [-]. Default: L/dx + 1 (L/dx + 1.5 for `clamped-start`, rounded),
+    /// so that the spacing is dx. Range [3, 100000].
+    #[serde(default)]
+    pub count: Option<u32>,
+    /// Position of the fiber's midpoint [m] (for `clamped-start`: of the clamp point).
+    pub center: [f64; 2],
+    /// Direction of the fiber from its first to its last particle [deg from +x]. Default 90
+    /// (across the channel, the paper's). Range [-360, 360].
+    #[serde(default = "d_angle")]
+    pub angle: f64,
+    /// Bending rigidity EI [N m² per m of depth, i.e. J m]. Default 2.8e-3 (the paper). ≥ 0.
+    #[serde(default = "d_ei")]
+    pub ei: f64,
+    /// Tension stiffness EA [N per m of depth], or "auto": 100 times the largest expected
+    /// tension (the paper's rule; see `fibersph check`). Default "auto". > 0.
+    #[serde(default = "d_ea")]
+    pub ea: Stiffness,
+    /// Factor on the moment of Eq. (18): 2 (default) makes `ei` the physical rigidity;
+    /// 1 is Eq. (18) as printed, under which the fiber bends as if its rigidity were EI/2.
+    /// Range [0.5, 4].
+    #[serde(default = "d_cm")]
+    pub c_m: f64,
+    /// Particle mass [kg per m of depth]; default ρ0·dx² (the fluid's: "same density").
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// How the fiber is held. Default "midpoint".
+    #[serde(default = "d_constraint")]
+    pub constraint: Constraint,
+    /// Velocity damping rate [1/s], only to reach a static equilibrium. Default 0. ≥ 0.
+    #[serde(default)]
+    pub damping: f64,
+    /// Initial transverse deflection: amplitude [m] of the static shape of a uniformly loaded
+    /// cantilever on each half (from the held midpoint) or on the whole fiber (clamped), used
+    /// to start free vibrations. Default 0.
+    #[serde(default)]
+    pub initial_deflection: f64,
+}
+
+/// Where a fiber's particles start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FiberLayout {
+    /// Particle positions in chain order [m].
+    pub positions: Vec<(f64, f64)>,
+    /// Which particles the constraint holds.
+    pub held: Vec<bool>,
+    /// Rest spacing [m].
+    pub spacing: f64,
+    /// Unit vector from the first to the last particle.
+    pub axis: [f64; 2],
+    /// The point the deflection is measured from (the clamp point or the midpoint) [m].
+    pub origin: [f64; 2],
+    /// Length from `origin` to the last particle [m] (L, or L/2 for a held midpoint).
+    pub free_length: f64,
+}
+
+impl FiberCase {
+    /// Particle count: `count`, or the one that makes the spacing dx.
+    pub fn particle_count(&self, dx: f64) -> usize {
+        match self.count {
+            Some(n) => n as usize,
+            None => match self.constraint {
+                Constraint::ClampedStart => ((self.length / dx + 1.5).round() as usize).max(3),
+                _ => ((self.length / dx + 1.0).round() as usize).max(3),
+            },
+        }
+    }
+
+    /// The initial layout (straight, plus the initial deflection) for spacing hint `dx`.
+    pub fn layout(&self, dx: f64) -> FiberLayout {
+        let n = self.particle_count(dx);
+        let a = self.angle.to_radians();
+        let axis = [a.cos(), a.sin()];
+        let normal = [-axis[1], axis[0]];
+        let (spacing, s0, origin_s, free_length) = match self.constraint {
+            // Particle k at s = (k − ½) ds from the clamp point; the last at s = L.
+            Constraint::ClampedStart => {
+                let ds = self.length / (n as f64 - 1.5);
+                (ds, -0.5 * ds, 0.0, self.length)
+            }
+            _ => {
+                let ds = self.length / (n as f64 - 1.0);
+                let half = 0.5 * self.length;
+                let free = if self.constraint == Constraint::Midpoint {
+                    half
+                } else {
+                    self.length
+                };
+                let origin = if self.constraint == Constraint::Midpoint {
+                    0.0
+                } else {
+                    -half
+                };
+                (ds, -half, origin, free)
+            }
+        };
+        let mut held = vec![false; n];
+        match self.constraint {
+            Constraint::Free => {}
+            Constraint::Rigid => held.iter_mut().for_each(|h| *h = true),
+            Constraint::ClampedStart => {
+                held[0] = true;
+                held[1] = true;
+            }
+            Constraint::Midpoint => {
+                if n % 2 == 1 {
+                    held[n / 2] = true;
+                } else {
+                    held[n / 2 - 1] = true;
+                    held[n / 2] = true;
+                }
+            }
+        }
+        // Deflection shape of a uniformly loaded cantilever, w(ξ) = A(ξ⁴ − 4ξ³ + 6ξ²)/3,
+        // ξ = distance from the held point over the free length.
+        let positions = (0..n)
+            .map(|k| {
+                let s = s0 + k as f64 * spacing;
+                let xi = ((s - origin_s).abs() / free_length).min(1.0);
+                let w = match self.constraint {
+                    Constraint::Midpoint => 1.0,
+                    Constraint::ClampedStart if k >= 2 => 1.0,
+                    _ => 0.0,
+                } * self.initial_deflection
+                    * (xi.powi(4) - 4.0 * xi.powi(3) + 6.0 * xi * xi)
+                    / 3.0;
+                (
+                    self.center[0] + s * axis[0] + w * normal[0],
+                    self.center[1] + s * axis[1] + w * normal[1],
+                )
+            })
+            .collect();
+        FiberLayout {
+            positions,
+            held,
+            spacing,
+            axis,
+            origin: [
+                self.center[0] + origin_s * axis[0],
+                self.center[1] + origin_s * axis[1],
+            ],
+            free_length,
+        }
+    }
+}
+
+/// External loads on every fiber (validation cases).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Load {
+    /// Dead tip load on the last particle, normal to the fiber's undeformed axis (turned −90°
+    /// from it), of size P = α·EI/L² [N per m of depth]. Default 0. Range [0, 1000].
+    #[serde(default)]
+    pub alpha: f64,
+    /// Uniform load [N per m of length, per m of depth] on every particle's share of length.
+    /// Default [0, 0].
+    #[serde(default)]
+    pub uniform: [f64; 2],
 }
 
 /// Channel geometry and resolution.
@@ -80,6 +286,9 @@ pub struct Domain {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Fluid {
+    /// Fill the channel with fluid particles. Default true; false runs fibers in vacuum.
+    #[serde(default = "yes")]
+    pub enabled: bool,
     /// Reference density ρ0 [kg/m³]. Default 1000. > 0.
     #[serde(default = "d_rho0")]
     pub density: f64,
@@ -218,6 +427,21 @@ fn d_mu() -> f64 {
 fn d_c() -> f64 {
     100.0
 }
+fn d_angle() -> f64 {
+    90.0
+}
+fn d_ei() -> f64 {
+    2.8e-3
+}
+fn d_ea() -> Stiffness {
+    Stiffness::Auto(AutoWord::Auto)
+}
+fn d_cm() -> f64 {
+    2.0
+}
+fn d_constraint() -> Constraint {
+    Constraint::Midpoint
+}
 fn d_rows() -> u32 {
     3
 }
@@ -255,6 +479,7 @@ fn d_rmax() -> f64 {
 impl Default for Fluid {
     fn default() -> Self {
         Self {
+            enabled: true,
             density: d_rho0(),
             viscosity: d_mu(),
             sound_speed: d_c(),
@@ -422,15 +647,37 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), C
         Ok(mut t) => t.remove("v").expect("parsed key"),
         Err(_) => toml::Value::String(raw.to_string()),
     };
-    let parts: Vec<&str> = key.split('.').collect();
+    // `fiber[0].ea` and `fiber.0.ea` both address the first [[fiber]] table.
+    let key = key.replace('[', ".").replace(']', "");
+    let parts: Vec<&str> = key.split('.').filter(|p| !p.is_empty()).collect();
     let mut cur = table;
-    for (i, part) in parts[..parts.len() - 1].iter().enumerate() {
+    let last = parts.len() - 1;
+    let mut i = 0;
+    while i < last {
+        let here = parts[..=i].join(".");
         let entry = cur
-            .entry(part.to_string())
+            .entry(parts[i].to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        // An array of tables is indexed by the next part.
+        let entry = if entry.is_array() && i + 1 < last {
+            let idx: usize = parts[i + 1]
+                .parse()
+                .map_err(|_| err(&format!("`{here}` is a list: give an index, e.g. {here}.0")))?;
+            let items = entry.as_array_mut().expect("checked to be an array");
+            let n = items.len();
+            i += 1;
+            items.get_mut(idx).ok_or_else(|| {
+                err(&format!(
+                    "`{here}` has {n} entries; index {idx} is out of range"
+                ))
+            })?
+        } else {
+            entry
+        };
         cur = entry
             .as_table_mut()
-            .ok_or_else(|| err(&format!("`{}` is not a table", parts[..=i].join("."))))?;
+            .ok_or_else(|| err(&format!("`{here}` is not a table")))?;
+        i += 1;
     }
     cur.insert(parts[parts.len() - 1].to_string(), value);
     Ok(())
@@ -538,7 +785,7 @@ impl Case {
         if let DtSetting::Fixed(dt) = t.dt {
             c.positive("time.dt", dt)?;
             let limit = t.cfl * h / f.sound_speed;
-            if dt > limit * (1.0 + 1e-9) {
+            if f.enabled && dt > limit * (1.0 + 1e-9) {
                 return Err(c.fail(
                     "time.dt",
                     dt,
@@ -558,13 +805,158 @@ impl Case {
                 "allowed range [0, 10000]",
             ));
         }
+        if !self.fluid.enabled && self.fiber.is_empty() {
+            return Err(c.fail(
+                "fluid.enabled",
+                false,
+                "the domain is empty: enable the fluid or add a [[fiber]]",
+            ));
+        }
+        if self.fluid.enabled && !self.fiber.is_empty() {
+            return Err(c.fail(
+                "fiber",
+                format!("{} fiber(s)", self.fiber.len()),
+                "fibers in a fluid need the fluid–fiber coupling, which this version does not \
+                 have yet: set fluid.enabled = false to run fibers in vacuum",
+            ));
+        }
+        c.within("load.alpha", self.load.alpha, 0.0, 1000.0, false)?;
+        if self.load.uniform.iter().any(|v| !v.is_finite()) {
+            return Err(c.fail(
+                "load.uniform",
+                format!("{:?}", self.load.uniform),
+                "must be finite",
+            ));
+        }
+        let band = self.walls.rows as f64 * d.dx;
+        for (i, fc) in self.fiber.iter().enumerate() {
+            let key = |k: &str| format!("fiber[{i}].{k}");
+            c.positive(&key("length"), fc.length)?;
+            if let Some(n) = fc.count {
+                if !(3..=100_000).contains(&n) {
+                    return Err(c.fail(&key("count"), n, "allowed range [3, 100000]"));
+                }
+            }
+            c.within(&key("angle"), fc.angle, -360.0, 360.0, false)?;
+            c.within(&key("ei"), fc.ei, 0.0, f64::MAX, false)?;
+            if let Stiffness::Value(ea) = fc.ea {
+                c.positive(&key("ea"), ea)?;
+            }
+            c.within(&key("c_m"), fc.c_m, 0.5, 4.0, false)?;
+            if let Some(m) = fc.mass {
+                c.positive(&key("mass"), m)?;
+            }
+            c.within(&key("damping"), fc.damping, 0.0, f64::MAX, false)?;
+            let free = fc.layout(d.dx).free_length;
+            if !fc.initial_deflection.is_finite() || fc.initial_deflection.abs() > 0.1 * free {
+                return Err(c.fail(
+                    &key("initial_deflection"),
+                    fc.initial_deflection,
+                    format!(
+                        "must be at most 0.1 × the free length = {:.4e} m in size",
+                        0.1 * free
+                    ),
+                ));
+            }
+            if !fc.center.iter().all(|v| v.is_finite()) {
+                return Err(c.fail(&key("center"), format!("{:?}", fc.center), "must be finite"));
+            }
+            let layout = fc.layout(d.dx);
+            let (lo, hi) = (-band, d.height + band);
+            if let Some((x, y)) = layout.positions.iter().find(|p| !(p.1 > lo && p.1 < hi)) {
+                return Err(c.fail(
+                    &key("center"),
+                    format!("{:?}", fc.center),
+                    format!(
+                        "a particle at ({x:.4e}, {y:.4e}) m lies outside the domain band \
+                         y ∈ ({lo:.4e}, {hi:.4e}) m"
+                    ),
+                ));
+            }
+        }
         let g = &self.guards;
         c.within("guards.density_min", g.density_min, 0.0, 1.0, true)?;
         if g.density_min >= 1.0 {
             return Err(c.fail("guards.density_min", g.density_min, "allowed range (0, 1)"));
         }
         c.within("guards.density_max", g.density_max, 1.0, 10.0, true)?;
+        if let DtSetting::Fixed(dt) = self.time.dt {
+            let limit = self.fiber_dt_limit();
+            if dt > limit * (1.0 + 1e-9) {
+                return Err(c.fail(
+                    "time.dt",
+                    dt,
+                    format!("must be ≤ the fiber limit {limit:.3e} s (half the tension and bending stability limits), or \"auto\""),
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// The largest tension a fiber is expected to carry [N per m of depth], for EA = "auto":
+    /// the largest of half the body force on the whole fluid (carried as drag at the held
+    /// point, physics.md §4), the tip and uniform loads, the body force on the fiber, and
+    /// EI/L² (so that a fiber in vacuum is nearly inextensible against its bending forces).
+    pub fn expected_tension(&self, i: usize) -> f64 {
+        let fc = &self.fiber[i];
+        let g_max = self
+            .body_force
+            .g_x
+            .max_abs(self.time.t_end)
+            .hypot(self.body_force.g_y);
+        let layout = fc.layout(self.domain.dx);
+        let mass = self.fiber_mass(i) * layout.positions.len() as f64;
+        let fluid = if self.fluid.enabled {
+            0.5 * self.fluid.density * self.domain.length * self.domain.height * g_max
+        } else {
+            0.0
+        };
+        let loads = self.load.alpha * fc.ei / (fc.length * fc.length)
+            + self.load.uniform[0].hypot(self.load.uniform[1]) * fc.length;
+        let floor = if fc.ei > 0.0 {
+            fc.ei / (fc.length * fc.length)
+        } else {
+            1e-9
+        };
+        fluid.max(loads).max(mass * g_max).max(floor)
+    }
+
+    /// EA of fiber i [N per m of depth] (resolving "auto" as 100 × the expected tension).
+    pub fn fiber_ea(&self, i: usize) -> f64 {
+        match self.fiber[i].ea {
+            Stiffness::Value(v) => v,
+            Stiffness::Auto(_) => 100.0 * self.expected_tension(i),
+        }
+    }
+
+    /// Particle mass of fiber i [kg per m of depth].
+    pub fn fiber_mass(&self, i: usize) -> f64 {
+        self.fiber[i]
+            .mass
+            .unwrap_or(self.fluid.density * self.domain.dx * self.domain.dx)
+    }
+
+    /// The elastic constants of fiber i.
+    pub fn fiber_elasticity(&self, i: usize) -> crate::fiber::Elasticity {
+        let fc = &self.fiber[i];
+        crate::fiber::Elasticity {
+            ea: self.fiber_ea(i),
+            ei: fc.ei,
+            c_m: fc.c_m,
+            rest_length: fc.layout(self.domain.dx).spacing,
+            rest_angle: 0.0,
+        }
+    }
+
+    /// The time-step limit from the fibers [s]: half the smaller of the tension and bending
+    /// stability limits of velocity Verlet (∞ without fibers).
+    pub fn fiber_dt_limit(&self) -> f64 {
+        (0..self.fiber.len())
+            .map(|i| {
+                let (t, b) = crate::fiber::stable_dt(&self.fiber_elasticity(i), self.fiber_mass(i));
+                0.5 * t.min(b)
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The effective case as TOML, every default filled in.
@@ -602,23 +994,51 @@ impl Case {
         let free = self.body_force.g_x.integral(self.time.t_end).abs();
         let laminar = g_max * self.domain.height.powi(2) / (8.0 * nu);
         let u_ref = free.min(laminar);
-        let acoustic = self.time.cfl * h / (c + u_ref);
-        let viscous = self.time.viscous_number * h * h / nu;
+        let (acoustic, viscous) = if self.fluid.enabled {
+            (
+                self.time.cfl * h / (c + u_ref),
+                self.time.viscous_number * h * h / nu,
+            )
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
         let force = if g_max > 0.0 {
             self.time.force_number * (h / g_max).sqrt()
         } else {
             f64::INFINITY
         };
+        let fiber_dt = self.fiber_dt_limit();
         let (dt, binding) = match self.time.dt {
             DtSetting::Fixed(dt) => (dt, DtLimit::Fixed),
-            DtSetting::Auto(_) => DtLimit::pick(acoustic, viscous, force),
+            DtSetting::Auto(_) => DtLimit::pick(acoustic, viscous, force, fiber_dt),
         };
+        let fibers = (0..self.fiber.len())
+            .map(|i| {
+                let layout = self.fiber[i].layout(self.domain.dx);
+                let ea = self.fiber_ea(i);
+                let (dt_tension, dt_bending) =
+                    crate::fiber::stable_dt(&self.fiber_elasticity(i), self.fiber_mass(i));
+                DerivedFiber {
+                    particles: layout.positions.len(),
+                    spacing: layout.spacing,
+                    ei: self.fiber[i].ei,
+                    ea,
+                    expected_tension: self.expected_tension(i),
+                    expected_stretch: self.expected_tension(i) / ea,
+                    dt_tension,
+                    dt_bending,
+                }
+            })
+            .collect();
+        let fluid_on = usize::from(self.fluid.enabled);
         Derived {
-            n_fluid: nx * ny,
+            n_fluid: nx * ny * fluid_on,
             n_wall: match self.walls.model {
-                WallModel::Particles => 2 * nx * self.walls.rows as usize,
+                WallModel::Particles => 2 * nx * self.walls.rows as usize * fluid_on,
                 WallModel::Mirror => 0,
             },
+            fibers,
+            dt_fiber: fiber_dt,
             h,
             mass: self.fluid.density * self.domain.dx * self.domain.dx,
             nu,
@@ -647,17 +1067,22 @@ pub enum DtLimit {
     Viscous,
     /// force_number·√(h/|a|max).
     Force,
+    /// Half the fiber tension and bending stability limits.
+    Fiber,
 }
 
 impl DtLimit {
-    /// The smallest of three limits and which one it is.
-    pub fn pick(acoustic: f64, viscous: f64, force: f64) -> (f64, DtLimit) {
+    /// The smallest of the limits and which one it is.
+    pub fn pick(acoustic: f64, viscous: f64, force: f64, fiber: f64) -> (f64, DtLimit) {
         let mut best = (acoustic, DtLimit::Acoustic);
-        if viscous < best.0 {
-            best = (viscous, DtLimit::Viscous);
-        }
-        if force < best.0 {
-            best = (force, DtLimit::Force);
+        for (v, l) in [
+            (viscous, DtLimit::Viscous),
+            (force, DtLimit::Force),
+            (fiber, DtLimit::Fiber),
+        ] {
+            if v < best.0 {
+                best = (v, l);
+            }
         }
         best
     }
@@ -669,6 +1094,7 @@ impl DtLimit {
             DtLimit::Acoustic => "acoustic",
             DtLimit::Viscous => "viscous",
             DtLimit::Force => "force",
+            DtLimit::Fiber => "fiber",
         }
     }
 }
@@ -697,6 +1123,29 @@ pub struct Derived {
     pub dt: f64,
     pub binding: DtLimit,
     pub steps_estimate: u64,
+    /// Half the smallest fiber stability limit [s] (∞ without fibers).
+    pub dt_fiber: f64,
+    pub fibers: Vec<DerivedFiber>,
+}
+
+/// Derived quantities of one fiber.
+#[derive(Debug, Clone, Serialize)]
+pub struct DerivedFiber {
+    pub particles: usize,
+    /// Rest spacing [m].
+    pub spacing: f64,
+    /// [N m² per m].
+    pub ei: f64,
+    /// [N per m], resolved.
+    pub ea: f64,
+    /// The tension EA = "auto" is sized for [N per m].
+    pub expected_tension: f64,
+    /// expected_tension / EA [-].
+    pub expected_stretch: f64,
+    /// √(m r⁰/EA) [s].
+    pub dt_tension: f64,
+    /// 2/ω_max of the zig-zag bending mode [s].
+    pub dt_bending: f64,
 }
 
 #[cfg(test)]
@@ -734,9 +1183,50 @@ mod tests {
         assert!(e.to_string().contains("channel"));
         let e = parse(text, "channel", &["time.dt=1e-3".into()]).unwrap_err();
         assert_eq!(e.key(), Some("time.dt"), "{e}");
+        let cant = builtin("cantilever").unwrap();
+        let c = parse(
+            cant,
+            "cantilever",
+            &["fiber.0.c_m=1".into(), "fiber[0].damping=5".into()],
+        )
+        .unwrap();
+        assert_eq!((c.fiber[0].c_m, c.fiber[0].damping), (1.0, 5.0));
+        assert!(parse(cant, "cantilever", &["fiber.3.c_m=1".into()]).is_err());
         let e = parse(text, "channel", &["time.typo=1".into()]).unwrap_err();
         assert!(e.to_string().contains("typo"), "{e}");
         assert!(parse(text, "channel", &["nokey".into()]).is_err());
+    }
+
+    #[test]
+    fn fiber_layouts_hold_the_right_particles() {
+        let base = builtin("vibration").unwrap();
+        // The paper's 3.3 cm fiber: 34 particles, the two central ones held (physics.md §2.6).
+        let c = parse(base, "v", &["fiber.0.length=0.033".into()]).unwrap();
+        let l = c.fiber[0].layout(c.domain.dx);
+        assert_eq!(l.positions.len(), 34);
+        let held: Vec<usize> = (0..34).filter(|&k| l.held[k]).collect();
+        assert_eq!(held, vec![16, 17]);
+        assert!((l.spacing - 1e-3).abs() < 1e-15);
+        // 5 cm: 51 particles, the centre one (25) held.
+        let l = parse(base, "v", &[]).unwrap().fiber[0].layout(1e-3);
+        assert_eq!(l.positions.len(), 51);
+        assert_eq!((0..51).filter(|&k| l.held[k]).collect::<Vec<_>>(), vec![25]);
+        // Symmetric initial deflection, zero at the held particle.
+        let dx0 = l.positions[25].0 - 0.1;
+        assert!(dx0.abs() < 1e-15);
+        assert!((l.positions[0].0 - l.positions[50].0).abs() < 1e-15);
+        assert!(
+            (l.positions[50].0 - 0.1 + 2.5e-4).abs() < 1e-12,
+            "{:?}",
+            l.positions[50]
+        );
+        // Clamped start: particles 0 and 1 held, half a spacing either side of the clamp point.
+        let c = parse(builtin("cantilever").unwrap(), "c", &[]).unwrap();
+        let l = c.fiber[0].layout(c.domain.dx);
+        assert_eq!(l.positions.len(), 42);
+        assert!(l.held[0] && l.held[1] && !l.held[2]);
+        assert!((l.positions[0].0 + l.positions[1].0 - 2.0 * 0.05).abs() < 1e-15);
+        assert!((l.positions[41].0 - 0.09).abs() < 1e-12);
     }
 
     #[test]

@@ -14,6 +14,8 @@ pub enum Breach {
     CrossedWall { y: f64 },
     /// A particle left the band the neighbor search covers.
     LeftDomain { y: f64 },
+    /// A fiber segment stretched by more than 5 %.
+    FiberStretch { stretch: f64 },
 }
 
 impl std::fmt::Display for Breach {
@@ -28,6 +30,11 @@ impl std::fmt::Display for Breach {
             }
             Breach::CrossedWall { y } => write!(f, "fluid particle crossed a wall (y = {y:.6e} m)"),
             Breach::LeftDomain { y } => write!(f, "particle left the domain (y = {y:.6e} m)"),
+            Breach::FiberStretch { stretch } => write!(
+                f,
+                "fiber segment stretched by {:.2} % (limit 5 %): raise the fiber's ea",
+                100.0 * stretch
+            ),
         }
     }
 }

@@ -20,7 +20,8 @@
 //!
 //! Time-step criteria (Morris et al. 1997; physics.md §4):
 //! acoustic Δt ≤ cfl·h/(c + |u|max), viscous Δt ≤ viscous_number·h²/ν,
-//! force Δt ≤ force_number·√(h/|a|max).
+//! force Δt ≤ force_number·√(h/|a|max); fibers Δt ≤ ½·min(√(m r⁰/EA), 2/ω_bending)
+//! ([`crate::fiber::stable_dt`]).
 
 use crate::case::{Case, DtLimit, DtSetting};
 
@@ -28,6 +29,8 @@ use crate::case::{Case, DtLimit, DtSetting};
 #[derive(Debug, Clone, Copy)]
 pub struct DtControl {
     setting: DtSetting,
+    fluid: bool,
+    fiber: f64,
     cfl: f64,
     viscous: f64,
     force_number: f64,
@@ -40,6 +43,8 @@ impl DtControl {
     pub fn new(case: &Case) -> Self {
         Self {
             setting: case.time.dt,
+            fluid: case.fluid.enabled,
+            fiber: case.fiber_dt_limit(),
             cfl: case.time.cfl,
             viscous: case.time.viscous_number * case.h() * case.h()
                 / (case.fluid.viscosity / case.fluid.density),
@@ -50,15 +55,19 @@ impl DtControl {
     }
 
     /// The limits for the current maximum speed `vmax` [m/s] and acceleration `amax` [m/s²]:
-    /// (acoustic, viscous, force) [s].
-    pub fn limits(&self, vmax: f64, amax: f64) -> (f64, f64, f64) {
-        let acoustic = self.cfl * self.h / (self.c + vmax);
+    /// (acoustic, viscous, force, fiber) [s]; the fluid's are ∞ without fluid.
+    pub fn limits(&self, vmax: f64, amax: f64) -> (f64, f64, f64, f64) {
+        let (acoustic, viscous) = if self.fluid {
+            (self.cfl * self.h / (self.c + vmax), self.viscous)
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
         let force = if amax > 0.0 {
             self.force_number * (self.h / amax).sqrt()
         } else {
             f64::INFINITY
         };
-        (acoustic, self.viscous, force)
+        (acoustic, viscous, force, self.fiber)
     }
 
     /// The next time step and which criterion sets it.
@@ -66,8 +75,8 @@ impl DtControl {
         match self.setting {
             DtSetting::Fixed(dt) => (dt, DtLimit::Fixed),
             DtSetting::Auto(_) => {
-                let (a, v, f) = self.limits(vmax, amax);
-                DtLimit::pick(a, v, f)
+                let (a, v, f, b) = self.limits(vmax, amax);
+                DtLimit::pick(a, v, f, b)
             }
         }
     }

@@ -22,6 +22,7 @@ pub mod bench;
 pub mod boundary;
 pub mod case;
 pub mod error;
+pub mod fiber;
 pub mod fluid;
 pub mod integrate;
 pub mod kernel;

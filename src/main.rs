@@ -319,11 +319,21 @@ fn cmd_check(spec: String, set: Vec<String>) -> Result<i32> {
     println!("  Re = U H / nu    {:.4e}", d.reynolds);
     println!("  Mach = U / c     {:.4e}", d.mach);
     println!(
-        "  dt limits        acoustic {:.4e} s, viscous {:.4e} s, force {:.4e} s",
-        d.dt_acoustic, d.dt_viscous, d.dt_force
+        "  dt limits        acoustic {:.4e} s, viscous {:.4e} s, force {:.4e} s, fiber {:.4e} s",
+        d.dt_acoustic, d.dt_viscous, d.dt_force, d.dt_fiber
     );
     println!("  dt               {:.4e} s ({})", d.dt, d.binding.name());
     println!("  steps            about {}", d.steps_estimate);
+    for (i, f) in d.fibers.iter().enumerate() {
+        println!(
+            "  fiber {i}          {} particles, spacing {:.4e} m, EI {:.4e} J m, EA {:.4e} N",
+            f.particles, f.spacing, f.ei, f.ea
+        );
+        println!(
+            "                   expected tension {:.4e} N/m, stretch {:.3e}; dt limits tension {:.4e} s, bending {:.4e} s",
+            f.expected_tension, f.expected_stretch, f.dt_tension, f.dt_bending
+        );
+    }
     if d.mach > 0.1 {
         println!(
             "  warning: Mach {:.3} > 0.1: density errors ~ Ma^2 = {:.1} %; raise fluid.sound_speed",

@@ -16,6 +16,8 @@ pub enum Kind {
     Fluid = 0,
     /// A fixed wall particle (Adami et al. 2012 boundary, see [`crate::boundary::walls`]).
     Wall = 1,
+    /// A particle of an EBG fiber (Eq. 14), moved by tension, bending and external forces.
+    Fiber = 2,
 }
 
 /// Particle state, one entry per particle in each array.

@@ -3,7 +3,7 @@
 use crate::case::{Case, DtLimit};
 use crate::error::Error;
 use crate::output::runinfo::{self, RunInfo, Status};
-use crate::output::series::{ProfileWriter, SeriesWriter};
+use crate::output::series::{FiberWriter, ProfileWriter, SeriesWriter};
 use crate::output::vtk::{self, VtkSeries};
 use crate::output::write_atomic;
 use crate::particles::Kind;
@@ -47,6 +47,9 @@ struct Writers {
     series: SeriesWriter,
     profile: Option<(ProfileWriter, usize)>,
     fluid_vtk: VtkSeries,
+    fiber: Option<(FiberWriter, VtkSeries)>,
+    /// (t, tip deflection / free length) of the first fiber at every sample.
+    tip_history: Vec<(f64, f64)>,
 }
 
 impl Writers {
@@ -59,10 +62,21 @@ impl Writers {
             w.write(s.t, &sim.profile(*bins))
                 .map_err(|e| Error::io(dir.join("profile.csv"), e))?;
         }
+        if let Some((w, _)) = &mut self.fiber {
+            w.write(s.t, sim.fibers(), &sim.particles)
+                .map_err(|e| Error::io(dir.join("fiber.csv"), e))?;
+        }
+        if let Some(f) = &s.fiber {
+            self.tip_history.push((s.t, f.tip_deflection_over_length));
+        }
         Ok(s)
     }
 
     fn snapshot(&mut self, sim: &Simulation, dir: &Path) -> Result<PathBuf, Error> {
+        if let Some((_, v)) = &mut self.fiber {
+            v.write(sim.time(), &vtk::fibers_vtp(sim.fibers(), &sim.particles))
+                .map_err(|e| Error::io(dir.join("vtk"), e))?;
+        }
         self.fluid_vtk
             .write(sim.time(), &vtk::particles_vtp(&sim.particles, Kind::Fluid))
             .map_err(|e| Error::io(dir.join("vtk"), e))
@@ -140,6 +154,16 @@ pub fn run(
             )),
         },
         fluid_vtk: VtkSeries::new(&dir.join("vtk"), "fluid").map_err(|e| Error::io(dir, e))?,
+        fiber: if sim.fibers().is_empty() {
+            None
+        } else {
+            Some((
+                FiberWriter::create(&dir.join("fiber.csv"))
+                    .map_err(|e| Error::io(dir.join("fiber.csv"), e))?,
+                VtkSeries::new(&dir.join("vtk"), "fiber").map_err(|e| Error::io(dir, e))?,
+            ))
+        },
+        tip_history: Vec::new(),
     };
     let mut last = w.sample(&sim, dir)?;
     w.snapshot(&sim, dir)?;
@@ -155,7 +179,8 @@ pub fn run(
     };
     let mut limit = sim.dt_limit();
     let started = Instant::now();
-    let n_fluid = derived.n_fluid as f64;
+    // Particle updates count every moving particle (fluid and fiber).
+    let n_moving = (sim.particles.len() - sim.particles.count(Kind::Wall)) as f64;
     let mut sampled_at_end = true;
     let mut snapped_at_end = true;
     // Stop when the next step would overshoot t_end by more than half a step.
@@ -222,10 +247,20 @@ pub fn run(
     }
     let wall_s = started.elapsed().as_secs_f64();
     let ups = if wall_s > 0.0 {
-        n_fluid * sim.steps() as f64 / wall_s
+        n_moving * sim.steps() as f64 / wall_s
     } else {
         0.0
     };
+    if !sim.fibers().is_empty() {
+        let summary = fiber_summary(&sim, &w.tip_history);
+        write_atomic(
+            &dir.join("summary.json"),
+            serde_json::to_string_pretty(&summary)
+                .expect("serialisable")
+                .as_bytes(),
+        )
+        .map_err(|e| Error::io(dir.join("summary.json"), e))?;
+    }
     info.status = Status::Finished;
     info.steps = sim.steps();
     info.t = sim.time();
@@ -241,5 +276,45 @@ pub fn run(
         wall_s,
         particle_updates_per_s: ups,
         last,
+    })
+}
+
+/// Dominant frequency [Hz] of a sampled signal from its crossings of the mean (linearly
+/// interpolated), or None with fewer than three crossings.
+pub fn crossing_frequency(samples: &[(f64, f64)]) -> Option<f64> {
+    if samples.len() < 3 {
+        return None;
+    }
+    let mean = samples.iter().map(|s| s.1).sum::<f64>() / samples.len() as f64;
+    let mut crossings = Vec::new();
+    for w in samples.windows(2) {
+        let (a, b) = (w[0].1 - mean, w[1].1 - mean);
+        if a == 0.0 || a * b < 0.0 {
+            crossings.push(w[0].0 + (w[1].0 - w[0].0) * a / (a - b));
+        }
+    }
+    if crossings.len() < 3 {
+        return None;
+    }
+    let span = crossings[crossings.len() - 1] - crossings[0];
+    Some((crossings.len() - 1) as f64 / (2.0 * span))
+}
+
+/// `summary.json` of a run with fibers: the first fiber's tip state at the top level (for the
+/// validation cases), every fiber's under `fibers`, and the frequency of the first fiber's tip
+/// deflection over the run.
+fn fiber_summary(sim: &Simulation, tip_history: &[(f64, f64)]) -> serde_json::Value {
+    let states: Vec<_> = (0..sim.fibers().chains.len())
+        .map(|c| sim.fibers().tip_state(c, &sim.particles))
+        .collect();
+    let first = states[0];
+    serde_json::json!({
+        "t": sim.time(),
+        "tip_deflection_over_length": first.tip_deflection_over_length,
+        "tip_shortening_over_length": first.tip_shortening_over_length,
+        "tip_rotation": first.tip_rotation,
+        "max_stretch": first.max_stretch,
+        "tip_frequency_hz": crossing_frequency(tip_history),
+        "fibers": states,
     })
 }

@@ -5,6 +5,7 @@ use crate::boundary::periodic::wrap;
 use crate::boundary::walls::{self, MirrorWalls, WallModel};
 use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
+use crate::fiber::chains::Fibers;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::DtControl;
 use crate::neighbors::CellGrid;
@@ -13,6 +14,9 @@ use rayon::prelude::*;
 
 /// Cells per kernel support in the neighbor grid (cells are h wide for the paper's h = dx).
 const CELL_REACH: usize = 2;
+
+/// Largest fiber segment stretch |r/r⁰ − 1| before the run stops.
+const MAX_STRETCH: f64 = 0.05;
 
 /// One row of diagnostics (see `series.csv`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -37,6 +41,13 @@ pub struct Sample {
     pub wall_force_y: f64,
     /// Total fluid mass [kg per m of depth].
     pub fluid_mass: f64,
+    /// The first fiber's state, if there is a fiber.
+    pub fiber: Option<crate::fiber::chains::TipState>,
+}
+
+/// The bin of `y` among `bins` equal bins across [0, `height`] (clamped to the end bins).
+pub fn profile_bin(y: f64, height: f64, bins: usize) -> usize {
+    ((y / height * bins as f64).floor().max(0.0) as usize).min(bins - 1)
 }
 
 /// One bin of a velocity profile across the channel.
@@ -63,6 +74,7 @@ pub struct Simulation {
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
     pairs: rates::PairList,
+    fibers: Fibers,
     t: f64,
     step: u64,
     dt: f64,
@@ -80,6 +92,7 @@ impl Simulation {
         let rho0 = case.fluid.density;
         let mass = rho0 * dx * dx;
         let mut p = Particles::default();
+        let (nx, ny) = if case.fluid.enabled { (nx, ny) } else { (0, 0) };
         for j in 0..ny {
             for i in 0..nx {
                 let x = (i as f64 + 0.5) * dx;
@@ -100,11 +113,17 @@ impl Simulation {
                 p.push(Kind::Wall, x, d.height + off, mass, rho0, wall_coh);
             }
         }
-        Self::from_particles(case, p)
+        let fibers = Fibers::create(case, &mut p);
+        Self::build(case, p, fibers)
     }
 
-    /// Sets up a simulation from given particles (positions inside the domain, x in [0, L)).
+    /// Sets up a simulation from given fluid and wall particles (positions inside the domain,
+    /// x in [0, L)); the case's fibers are not created.
     pub fn from_particles(case: &Case, particles: Particles) -> Self {
+        Self::build(case, particles, Fibers::default())
+    }
+
+    fn build(case: &Case, particles: Particles, fibers: Fibers) -> Self {
         let h = case.h();
         let support = 2.0 * h;
         let cohesion = case
@@ -145,6 +164,7 @@ impl Simulation {
             rates: Vec::new(),
             density_rates: Vec::new(),
             pairs: rates::PairList::with_stride(rates::PairList::stride_for(case.domain.h_over_dx)),
+            fibers,
             t: 0.0,
             step: 0,
             dt: 0.0,
@@ -165,14 +185,15 @@ impl Simulation {
             &mut sim.pairs,
         );
         let g = sim.body_force(0.0);
-        sim.evaluate(g);
+        sim.evaluate(g)
+            .expect("an unstretched fiber at rest is within the stretch guard");
         let p = &mut sim.particles;
         let (mut v2, mut a2) = (0.0f64, 0.0f64);
         for (i, r) in sim.rates.iter().enumerate() {
             p.ax[i] = r.ax;
             p.ay[i] = r.ay;
             p.drho[i] = sim.density_rates[i];
-            if p.kind[i] == Kind::Fluid {
+            if p.kind[i] != Kind::Wall {
                 v2 = v2.max(p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]);
                 a2 = a2.max(r.ax * r.ax + r.ay * r.ay);
             }
@@ -205,6 +226,10 @@ impl Simulation {
     pub fn model(&self) -> &FluidModel {
         &self.model
     }
+    /// The fibers (chain order, constraints, loads).
+    pub fn fibers(&self) -> &Fibers {
+        &self.fibers
+    }
     /// The neighbor grid of the current particle order.
     pub fn grid(&self) -> &CellGrid {
         &self.grid
@@ -218,6 +243,7 @@ impl Simulation {
         match self.grid.sort(&self.particles.x, &self.particles.y) {
             Ok(perm) => {
                 self.particles.permute(perm, &mut self.scratch);
+                self.fibers.update_slots(&self.particles.id);
                 Ok(())
             }
             Err(e) => Err(self.divergence(e.index, Breach::LeftDomain { y: e.y })),
@@ -237,8 +263,9 @@ impl Simulation {
         }
     }
 
-    /// Wall states and fluid rates at the current positions, into `self.rates`.
-    fn evaluate(&mut self, g: (f64, f64)) {
+    /// Wall states, fluid and fiber accelerations at the current positions, into
+    /// `self.rates`; fails if a fiber segment is stretched beyond 5 %.
+    fn evaluate(&mut self, g: (f64, f64)) -> Result<(), Divergence> {
         if self.case.walls.model == WallModel::Particles {
             walls::update_wall_states(
                 &self.model,
@@ -252,15 +279,30 @@ impl Simulation {
             p.visc_vx.copy_from_slice(&p.vx);
             p.visc_vy.copy_from_slice(&p.vy);
         }
-        rates::compute_rates(
-            &self.model,
-            &self.grid,
-            &self.particles,
-            &self.pairs,
-            self.case.domain.length,
-            g,
-            &mut self.rates,
-        );
+        if self.case.fluid.enabled {
+            rates::compute_rates(
+                &self.model,
+                &self.grid,
+                &self.particles,
+                &self.pairs,
+                self.case.domain.length,
+                g,
+                &mut self.rates,
+            );
+        } else {
+            self.rates.clear();
+            self.rates
+                .resize(self.particles.len(), rates::Rate::default());
+        }
+        if !self.fibers.is_empty() {
+            let (stretch, i) = self
+                .fibers
+                .accelerations(&self.particles, g, &mut self.rates);
+            if stretch > MAX_STRETCH {
+                return Err(self.divergence(i, Breach::FiberStretch { stretch }));
+            }
+        }
+        Ok(())
     }
 
     /// Advances one time step (the scheme of [`crate::integrate`]). On a guard breach the
@@ -279,7 +321,7 @@ impl Simulation {
                 .into_par_iter()
                 .with_min_len(2048)
                 .for_each(|(x, y, vx, vy, ax, ay, kind)| {
-                    if *kind != Kind::Fluid {
+                    if *kind == Kind::Wall {
                         return;
                     }
                     *vx += 0.5 * dt * *ax;
@@ -290,17 +332,25 @@ impl Simulation {
         }
         self.t += dt;
         self.step += 1;
-        self.sort()?;
+        // Without fluid there are no pair interactions: no neighbor search, no density.
+        let fluid = self.case.fluid.enabled;
+        if fluid {
+            self.sort()?;
+        }
         // 2. Density to ρ^{n+1} with v^{n+1/2} at mid-step positions (Eq. 9); then predict
         //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
-        rates::compute_density_rates(
-            &self.model,
-            &self.grid,
-            &self.particles,
-            0.5 * dt,
-            &mut self.density_rates,
-            &mut self.pairs,
-        );
+        if fluid {
+            rates::compute_density_rates(
+                &self.model,
+                &self.grid,
+                &self.particles,
+                0.5 * dt,
+                &mut self.density_rates,
+                &mut self.pairs,
+            );
+        } else {
+            self.density_rates.resize(self.particles.len(), 0.0);
+        }
         {
             let p = &mut self.particles;
             (
@@ -320,23 +370,26 @@ impl Simulation {
                 .with_min_len(2048)
                 .for_each(|(rho, pp, drho, vx, vy, ax, ay, d, kind, por2, irho)| {
                     if *kind != Kind::Fluid {
-                        // Fixed wall particles keep ρ and p (Adami walls set both later).
+                        // Wall and fiber particles keep ρ and p (Adami walls set both later).
                         *irho = 1.0 / *rho;
                         *por2 = *pp * *irho * *irho;
-                        return;
+                        if *kind == Kind::Wall {
+                            return;
+                        }
+                    } else {
+                        *drho = *d;
+                        *rho += dt * *d;
+                        *pp = eos::pressure(*rho, rho0, c2);
+                        *irho = 1.0 / *rho;
+                        *por2 = *pp * *irho * *irho;
                     }
-                    *drho = *d;
-                    *rho += dt * *d;
-                    *pp = eos::pressure(*rho, rho0, c2);
-                    *irho = 1.0 / *rho;
-                    *por2 = *pp * *irho * *irho;
                     *vx += 0.5 * dt * *ax;
                     *vy += 0.5 * dt * *ay;
                 });
         }
         // 3. Walls and accelerations a^{n+1} at (x^{n+1}, ρ^{n+1}, v*, t^{n+1}).
         let g = self.body_force(self.t);
-        self.evaluate(g);
+        self.evaluate(g)?;
         // 4. Kick: v^{n+1} = v* + ½Δt (a^{n+1} − a^n); guards.
         let guards = &self.case.guards;
         let (dmin, dmax) = (guards.density_min * rho0, guards.density_max * rho0);
@@ -358,9 +411,10 @@ impl Simulation {
             .enumerate()
             .with_min_len(2048)
             .map(|(i, (vx, vy, ax, ay, rho, r, kind, y))| {
-                if *kind != Kind::Fluid {
+                if *kind == Kind::Wall {
                     return (0.0, 0.0, None);
                 }
+                let fluid = *kind == Kind::Fluid;
                 *vx += 0.5 * dt * (r.ax - *ax);
                 *vy += 0.5 * dt * (r.ay - *ay);
                 (*ax, *ay) = (r.ax, r.ay);
@@ -371,9 +425,9 @@ impl Simulation {
                     && rho.is_finite())
                 {
                     Some(Breach::NonFinite)
-                } else if !(*rho >= dmin && *rho <= dmax) {
+                } else if fluid && !(*rho >= dmin && *rho <= dmax) {
                     Some(Breach::DensityOutOfBand { ratio: *rho / rho0 })
-                } else if !(*y >= 0.0 && *y <= height) {
+                } else if fluid && !(*y >= 0.0 && *y <= height) {
                     Some(Breach::CrossedWall { y: *y })
                 } else {
                     None
@@ -433,6 +487,7 @@ impl Simulation {
             wall_force_x: wfx,
             wall_force_y: wfy,
             fluid_mass: mass,
+            fiber: (!self.fibers.is_empty()).then(|| self.fibers.tip_state(0, p)),
         }
     }
 
@@ -446,7 +501,7 @@ impl Simulation {
             if p.kind[i] != Kind::Fluid {
                 continue;
             }
-            let b = ((p.y[i] / hgt * bins as f64).floor().max(0.0) as usize).min(bins - 1);
+            let b = profile_bin(p.y[i], hgt, bins);
             sum[b] += p.vx[i];
             cnt[b] += 1;
         }

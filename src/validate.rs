@@ -75,7 +75,7 @@ pub fn profile_error_for(sim: &Simulation, bins: usize, t_exact: f64, nu: f64) -
         if p.kind[i] != Kind::Fluid {
             continue;
         }
-        let b = ((p.y[i] / l * bins as f64) as usize).min(bins - 1);
+        let b = crate::sim::profile_bin(p.y[i], l, bins);
         sph[b] += p.vx[i];
         exact[b] += poiseuille_u(p.y[i], t_exact, f, nu, l);
         cnt[b] += 1;
@@ -156,5 +156,70 @@ mod tests {
             assert!((uc - c).abs() < 2e-9, "t = {t}: u(L/2) = {uc}, table {c}");
         }
         assert!(poiseuille_u(0.3e-3, 0.0, f, nu, l).abs() < 1e-10);
+    }
+}
+
+/// The large-deflection elastica of a cantilever clamped at s = 0 with a dead load P normal to
+/// its undeformed axis at the tip, α = PL²/EI (Bisshopp & Drucker 1945; physics.md §3(d)):
+/// shooting on θ'' = −α cos θ, θ(0) = 0, θ'(1) = 0, in s/L. Returns (v/L, Δ/L, θ_tip): tip
+/// deflection normal to the axis, tip shortening 1 − x_tip/L, tip rotation [rad].
+pub fn elastica(alpha: f64) -> (f64, f64, f64) {
+    // Integrate (θ, θ', x, y) from s = 0 to 1 with RK4 for a guess of θ'(0).
+    let shoot = |k0: f64| {
+        let n = 2000;
+        let ds = 1.0 / n as f64;
+        let f = |s: [f64; 4]| [s[1], -alpha * s[0].cos(), s[0].cos(), s[0].sin()];
+        let mut s = [0.0, k0, 0.0, 0.0];
+        for _ in 0..n {
+            let k1 = f(s);
+            let add = |s: [f64; 4], k: [f64; 4], h: f64| {
+                [
+                    s[0] + h * k[0],
+                    s[1] + h * k[1],
+                    s[2] + h * k[2],
+                    s[3] + h * k[3],
+                ]
+            };
+            let k2 = f(add(s, k1, 0.5 * ds));
+            let k3 = f(add(s, k2, 0.5 * ds));
+            let k4 = f(add(s, k3, ds));
+            for i in 0..4 {
+                s[i] += ds / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        s
+    };
+    // θ'(0) lies in [0, α] (the moment at the clamp is at most PL); bisect on θ'(1) = 0.
+    let (mut lo, mut hi) = (0.0, alpha);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if shoot(mid)[1] > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let s = shoot(0.5 * (lo + hi));
+    (s[3], 1.0 - s[2], s[0])
+}
+
+#[cfg(test)]
+mod elastica_tests {
+    #[test]
+    fn elastica_matches_reference_table() {
+        // physics.md §3(d): (α, v/L, Δ/L, θ_tip).
+        let table = [
+            (0.1, 0.03330, 0.00067, 0.04995),
+            (0.5, 0.16214, 0.01592, 0.24453),
+            (1.0, 0.30172, 0.05643, 0.46135),
+            (1.5, 0.41098, 0.10794, 0.63954),
+            (2.0, 0.49346, 0.16064, 0.78175),
+        ];
+        for (a, v, d, t) in table {
+            let (v2, d2, t2) = super::elastica(a);
+            assert!((v2 - v).abs() < 2e-5, "α = {a}: v/L {v2} vs {v}");
+            assert!((d2 - d).abs() < 2e-5, "α = {a}: Δ/L {d2} vs {d}");
+            assert!((t2 - t).abs() < 2e-5, "α = {a}: θ {t2} vs {t}");
+        }
     }
 }

@@ -36,7 +36,7 @@ pub struct RunInfo {
     pub n_wall: usize,
     /// Wall-clock time of the time loop [s].
     pub wall_s: f64,
-    /// Fluid particle updates per second of wall-clock time.
+    /// Particle (fluid and fiber) updates per second of wall-clock time.
     pub particle_updates_per_s: f64,
     /// The guard that stopped a diverged run.
     pub divergence: Option<Divergence>,

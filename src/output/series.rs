@@ -1,7 +1,8 @@
 //! `series.csv` (one row per sample; header cells `name [unit]`) and `profile.csv`.
 //!
-//! Columns that do not apply to a case (the fiber's drag and end points when there is no
-//! fiber) are written empty. `momentum_residual` checks the x-momentum balance of the fluid
+//! Columns that do not apply to a case (the fiber's drag until the coupling exists, its end
+//! points and profile length when there is no fiber) are written empty; the fiber columns
+//! describe the first fiber. `momentum_residual` checks the x-momentum balance of the fluid
 //! between consecutive samples: M·(ḡ − Δu_mean/Δt) − drag_x − wall_force_x, with ḡ and the forces
 //! averaged over the two samples (trapezoidal rule); it is empty in the first row.
 
@@ -71,6 +72,10 @@ impl SeriesWriter {
             .map(g)
             .unwrap_or_default();
         let e = String::new;
+        let f = s.fiber;
+        let fib = |v: fn(&crate::fiber::chains::TipState) -> f64| {
+            f.as_ref().map(v).map(g).unwrap_or_default()
+        };
         let row = [
             g(s.t),
             s.step.to_string(),
@@ -86,11 +91,11 @@ impl SeriesWriter {
             e(),
             e(),
             e(),
-            e(),
-            e(),
-            e(),
-            e(),
-            e(),
+            fib(|f| f.profile_length),
+            fib(|f| f.end1[0]),
+            fib(|f| f.end1[1]),
+            fib(|f| f.end2[0]),
+            fib(|f| f.end2[1]),
             residual,
         ];
         self.out.write_record(&row)?;
@@ -123,4 +128,54 @@ impl ProfileWriter {
         self.out.write_all(buf.as_bytes())?;
         self.out.flush()
     }
+}
+
+/// Appends fiber particle states to `fiber.csv`: `t [s]`, `fiber [-]`, `index [-]`, `x [m]`,
+/// `y [m]`, `vx [m/s]`, `vy [m/s]`, `fx [N/m]`, `fy [N/m]` (tension + bending + external).
+pub struct FiberWriter {
+    out: BufWriter<File>,
+}
+
+impl FiberWriter {
+    /// Creates `path` with its header.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let mut out = BufWriter::new(File::create(path)?);
+        writeln!(
+            out,
+            "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],fx [N/m],fy [N/m]"
+        )?;
+        out.flush()?;
+        Ok(Self { out })
+    }
+
+    /// Writes every fiber particle at time `t` and flushes.
+    pub fn write(
+        &mut self,
+        t: f64,
+        fibers: &crate::fiber::chains::Fibers,
+        p: &crate::particles::Particles,
+    ) -> std::io::Result<()> {
+        let mut buf = String::new();
+        for (c, ch) in fibers.chains.iter().enumerate() {
+            let (x, y) = fibers.positions(c, p);
+            for k in 0..x.len() {
+                let i = fibers.index(c, k);
+                buf.push_str(&format!(
+                    "{t:.9e},{c},{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
+                    x[k].rem_euclid(p_len(fibers)),
+                    y[k],
+                    p.vx[i],
+                    p.vy[i],
+                    ch.force[k][0],
+                    ch.force[k][1]
+                ));
+            }
+        }
+        self.out.write_all(buf.as_bytes())?;
+        self.out.flush()
+    }
+}
+
+fn p_len(f: &crate::fiber::chains::Fibers) -> f64 {
+    f.period()
 }

@@ -57,19 +57,19 @@ fn data_array(out: &mut String, a: &Array) {
     );
 }
 
-/// The text of a `.vtp` with `n` points at `xy` (z = 0) and point data `arrays`.
-fn polydata(xy: &[(f64, f64)], arrays: &[Array], polyline: bool) -> String {
+/// The text of a `.vtp` with `n` points at `xy` (z = 0) and point data `arrays`: vertices,
+/// or, with `lines` = the point counts of consecutive polylines, polylines.
+fn polydata(xy: &[(f64, f64)], arrays: &[Array], lines: Option<&[usize]>) -> String {
     let n = xy.len();
     let mut s = String::with_capacity(64 * n + 1024);
     s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PolyData>\n");
-    let (verts, lines) = if polyline {
-        (0, usize::from(n > 1))
-    } else {
-        (n, 0)
+    let (verts, nlines) = match lines {
+        Some(l) => (0, l.len()),
+        None => (n, 0),
     };
     let _ = writeln!(
         s,
-        "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{verts}\" NumberOfLines=\"{lines}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
+        "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{verts}\" NumberOfLines=\"{nlines}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
     );
     s.push_str("<PointData>\n");
     for a in arrays {
@@ -105,10 +105,18 @@ fn polydata(xy: &[(f64, f64)], arrays: &[Array], polyline: bool) -> String {
         );
         let _ = writeln!(s, "</{tag}>");
     };
-    if polyline {
-        cell(&mut s, "Lines", if n > 1 { vec![n as u32] } else { vec![] });
-    } else {
-        cell(&mut s, "Verts", (1..=n as u32).collect());
+    match lines {
+        Some(l) => cell(
+            &mut s,
+            "Lines",
+            l.iter()
+                .scan(0u32, |end, &len| {
+                    *end += len as u32;
+                    Some(*end)
+                })
+                .collect(),
+        ),
+        None => cell(&mut s, "Verts", (1..=n as u32).collect()),
     }
     s.push_str("</Piece>\n</PolyData>\n</VTKFile>\n");
     s
@@ -155,7 +163,49 @@ pub fn particles_vtp(p: &Particles, kind: Kind) -> String {
             data: idx.iter().map(|&i| p.kind[i] as u8).collect(),
         },
     ];
-    polydata(&xy, &arrays, false)
+    polydata(&xy, &arrays, None)
+}
+
+/// The `.vtp` text of all fibers as polylines, in chain order (positions wrapped into the
+/// period, so a fiber across the seam shows as one line reaching past it), with velocity,
+/// force (tension + bending + external) and the fiber and particle index.
+pub fn fibers_vtp(fibers: &crate::fiber::chains::Fibers, p: &Particles) -> String {
+    let mut xy = Vec::new();
+    let (mut vel, mut force, mut fib, mut index) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut lens = Vec::new();
+    for (c, ch) in fibers.chains.iter().enumerate() {
+        let (x, y) = fibers.positions(c, p);
+        lens.push(x.len());
+        for k in 0..x.len() {
+            let i = fibers.index(c, k);
+            xy.push((x[k], y[k]));
+            vel.extend([p.vx[i], p.vy[i], 0.0]);
+            force.extend([ch.force[k][0], ch.force[k][1], 0.0]);
+            fib.push(c as u32);
+            index.push(k as u32);
+        }
+    }
+    let arrays = [
+        Array::F64 {
+            name: "velocity",
+            comps: 3,
+            data: vel,
+        },
+        Array::F64 {
+            name: "force",
+            comps: 3,
+            data: force,
+        },
+        Array::U32 {
+            name: "fiber",
+            data: fib,
+        },
+        Array::U32 {
+            name: "index",
+            data: index,
+        },
+    ];
+    polydata(&xy, &arrays, Some(&lens))
 }
 
 /// A series of snapshots of one kind of particle: `NAME_NNNNNN.vtp` files and `NAME.pvd`.
@@ -234,5 +284,15 @@ mod tests {
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
             .collect();
         assert_eq!(v, vec![0.1, 0.2, 0.0, 0.5, 0.6, 0.0]);
+    }
+
+    #[test]
+    fn fibers_are_polylines() {
+        let case =
+            crate::case::parse(crate::case::builtin("vibration").unwrap(), "v", &[]).unwrap();
+        let sim = crate::sim::Simulation::new(&case);
+        let s = fibers_vtp(sim.fibers(), &sim.particles);
+        assert!(s.contains("NumberOfPoints=\"51\"") && s.contains("NumberOfLines=\"1\""));
+        assert!(s.contains("<Lines>") && !s.contains("<Verts>"));
     }
 }

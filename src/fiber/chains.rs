@@ -1,0 +1,275 @@
+//! The fibers of a running simulation: each chain's particles in the shared particle storage
+//! (by creation id, since the storage is reordered by cell), its constraint, loads and
+//! elastic constants; the accelerations of Eq. (14) without the fluid term F^D:
+//!
+//!   m du/dt = T + F^B + F^ext + m g − m γ u,
+//!
+//! with T from Eq. (15), F^B from Eqs. (16)–(18), F^ext the validation loads (`[load]`) and γ
+//! the optional relaxation damping. Held particles get no acceleration.
+
+use super::{chain_energy, chain_forces, Elasticity};
+use crate::case::{Case, Constraint};
+use crate::fluid::rates::Rate;
+use crate::neighbors::min_image;
+use crate::particles::{Kind, Particles};
+
+/// One fiber.
+#[derive(Debug, Clone)]
+pub struct Chain {
+    /// Creation ids of its particles, in chain order.
+    pub ids: Vec<u32>,
+    pub elasticity: Elasticity,
+    pub constraint: Constraint,
+    pub held: Vec<bool>,
+    /// External force on each particle [N per m of depth].
+    pub load: Vec<[f64; 2]>,
+    /// Relaxation damping rate γ [1/s].
+    pub damping: f64,
+    /// Particle mass [kg per m of depth].
+    pub mass: f64,
+    /// Unit vector from first to last particle at rest.
+    pub axis: [f64; 2],
+    /// The point deflections are measured from (clamp point or midpoint) [m].
+    pub origin: [f64; 2],
+    /// Length from `origin` to the last particle [m].
+    pub free_length: f64,
+    /// Tension + bending + external force on each particle at the last evaluation [N/m].
+    pub force: Vec<[f64; 2]>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+}
+
+/// What a chain looks like now, relative to its rest position.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TipState {
+    /// Tip displacement along the load normal (the rest axis turned −90°) over the free
+    /// length [-].
+    pub tip_deflection_over_length: f64,
+    /// 1 − (tip − origin)·axis / free length [-].
+    pub tip_shortening_over_length: f64,
+    /// Angle of the last segment from the rest axis, positive toward the load normal [rad].
+    pub tip_rotation: f64,
+    /// Largest |r/r⁰ − 1| over the segments [-].
+    pub max_stretch: f64,
+    /// max y − min y over the particles [m].
+    pub profile_length: f64,
+    pub end1: [f64; 2],
+    pub end2: [f64; 2],
+}
+
+/// All fibers of a simulation.
+#[derive(Debug, Clone, Default)]
+pub struct Fibers {
+    pub chains: Vec<Chain>,
+    /// Storage index of each creation id (valid after [`Fibers::update_slots`]).
+    slot: Vec<u32>,
+    length: f64,
+}
+
+impl Fibers {
+    /// Appends the particles of every `[[fiber]]` of `case` to `p` and returns the fibers.
+    pub fn create(case: &Case, p: &mut Particles) -> Self {
+        let rho0 = case.fluid.density;
+        let mut chains = Vec::new();
+        for (i, fc) in case.fiber.iter().enumerate() {
+            let layout = fc.layout(case.domain.dx);
+            let mass = case.fiber_mass(i);
+            let n = layout.positions.len();
+            let mut ids = Vec::with_capacity(n);
+            for &(x, y) in &layout.positions {
+                ids.push(p.len() as u32);
+                p.push(
+                    Kind::Fiber,
+                    x.rem_euclid(case.domain.length),
+                    y,
+                    mass,
+                    rho0,
+                    0.0,
+                );
+            }
+            let elasticity = case.fiber_elasticity(i);
+            let ds = layout.spacing;
+            let normal = [layout.axis[1], -layout.axis[0]];
+            let tip = case.load.alpha * fc.ei / (layout.free_length * layout.free_length);
+            let load = (0..n)
+                .map(|k| {
+                    let share = if k == 0 || k == n - 1 { 0.5 * ds } else { ds };
+                    let mut f = [case.load.uniform[0] * share, case.load.uniform[1] * share];
+                    if k == n - 1 {
+                        f[0] += tip * normal[0];
+                        f[1] += tip * normal[1];
+                    }
+                    f
+                })
+                .collect();
+            chains.push(Chain {
+                ids,
+                elasticity,
+                constraint: fc.constraint,
+                held: layout.held,
+                load,
+                damping: fc.damping,
+                mass,
+                axis: layout.axis,
+                origin: layout.origin,
+                free_length: layout.free_length,
+                force: vec![[0.0; 2]; n],
+                x: vec![0.0; n],
+                y: vec![0.0; n],
+                fx: vec![0.0; n],
+                fy: vec![0.0; n],
+            });
+        }
+        Self {
+            chains,
+            slot: Vec::new(),
+            length: case.domain.length,
+        }
+    }
+
+    /// The period in x [m].
+    pub fn period(&self) -> f64 {
+        self.length
+    }
+
+    /// True without fibers.
+    pub fn is_empty(&self) -> bool {
+        self.chains.is_empty()
+    }
+
+    /// Rebuilds the id → storage index map after the storage was reordered.
+    pub fn update_slots(&mut self, ids: &[u32]) {
+        if self.chains.is_empty() {
+            return;
+        }
+        self.slot.resize(ids.len(), 0);
+        for (i, &id) in ids.iter().enumerate() {
+            self.slot[id as usize] = i as u32;
+        }
+    }
+
+    /// Storage index of particle k of chain c.
+    pub fn index(&self, c: usize, k: usize) -> usize {
+        self.slot[self.chains[c].ids[k] as usize] as usize
+    }
+
+    /// Chain c's positions in chain order, unwrapped across the periodic seam (continuous
+    /// from the first particle) into `x`, `y`.
+    fn gather(&self, c: usize, p: &Particles, x: &mut [f64], y: &mut [f64]) {
+        let ch = &self.chains[c];
+        for k in 0..ch.ids.len() {
+            let i = self.slot[ch.ids[k] as usize] as usize;
+            x[k] = if k == 0 {
+                p.x[i]
+            } else {
+                x[k - 1] + min_image(p.x[i] - (x[k - 1]).rem_euclid(self.length), self.length)
+            };
+            y[k] = p.y[i];
+        }
+    }
+
+    /// Accelerations of every fiber particle into `rates` (indexed by storage), with body
+    /// force `g`; the velocities in `p` are those the damping sees. Returns the largest
+    /// segment stretch |r/r⁰ − 1| and the storage index of its first particle.
+    pub fn accelerations(
+        &mut self,
+        p: &Particles,
+        g: (f64, f64),
+        rates: &mut [Rate],
+    ) -> (f64, usize) {
+        let mut worst = (0.0, 0);
+        for c in 0..self.chains.len() {
+            let (mut x, mut y) = (
+                std::mem::take(&mut self.chains[c].x),
+                std::mem::take(&mut self.chains[c].y),
+            );
+            self.gather(c, p, &mut x, &mut y);
+            let ch = &mut self.chains[c];
+            chain_forces(&x, &y, &ch.elasticity, &mut ch.fx, &mut ch.fy);
+            let n = ch.ids.len();
+            for k in 0..n {
+                let i = self.slot[ch.ids[k] as usize] as usize;
+                let f = [ch.fx[k] + ch.load[k][0], ch.fy[k] + ch.load[k][1]];
+                ch.force[k] = f;
+                rates[i] = if ch.held[k] {
+                    Rate::default()
+                } else {
+                    Rate {
+                        ax: f[0] / ch.mass + g.0 - ch.damping * p.vx[i],
+                        ay: f[1] / ch.mass + g.1 - ch.damping * p.vy[i],
+                    }
+                };
+                if k + 1 < n {
+                    let r = (x[k + 1] - x[k]).hypot(y[k + 1] - y[k]);
+                    let s = (r / ch.elasticity.rest_length - 1.0).abs();
+                    if s > worst.0 {
+                        worst = (s, i);
+                    }
+                }
+            }
+            ch.x = x;
+            ch.y = y;
+        }
+        worst
+    }
+
+    /// Kinetic and elastic energy of all fibers [J per m of depth].
+    pub fn energy(&self, p: &Particles) -> (f64, f64) {
+        let (mut kin, mut ela) = (0.0, 0.0);
+        for c in 0..self.chains.len() {
+            let ch = &self.chains[c];
+            let n = ch.ids.len();
+            let (mut x, mut y) = (vec![0.0; n], vec![0.0; n]);
+            self.gather(c, p, &mut x, &mut y);
+            ela += chain_energy(&x, &y, &ch.elasticity);
+            for k in 0..n {
+                let i = self.index(c, k);
+                kin += 0.5 * ch.mass * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]);
+            }
+        }
+        (kin, ela)
+    }
+
+    /// Positions of chain c in chain order, unwrapped across the seam.
+    pub fn positions(&self, c: usize, p: &Particles) -> (Vec<f64>, Vec<f64>) {
+        let n = self.chains[c].ids.len();
+        let (mut x, mut y) = (vec![0.0; n], vec![0.0; n]);
+        self.gather(c, p, &mut x, &mut y);
+        (x, y)
+    }
+
+    /// The state of chain c relative to its rest position.
+    pub fn tip_state(&self, c: usize, p: &Particles) -> TipState {
+        let ch = &self.chains[c];
+        let (x, y) = self.positions(c, p);
+        let n = x.len();
+        let u = ch.axis;
+        let nl = [u[1], -u[0]];
+        let d = [
+            min_image(x[n - 1] - ch.origin[0], self.length),
+            y[n - 1] - ch.origin[1],
+        ];
+        let seg = [x[n - 1] - x[n - 2], y[n - 1] - y[n - 2]];
+        let mut max_stretch: f64 = 0.0;
+        for k in 0..n - 1 {
+            let r = (x[k + 1] - x[k]).hypot(y[k + 1] - y[k]);
+            max_stretch = max_stretch.max((r / ch.elasticity.rest_length - 1.0).abs());
+        }
+        let (ymin, ymax) = y
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        TipState {
+            tip_deflection_over_length: (d[0] * nl[0] + d[1] * nl[1]) / ch.free_length,
+            tip_shortening_over_length: 1.0 - (d[0] * u[0] + d[1] * u[1]) / ch.free_length,
+            tip_rotation: (seg[0] * nl[0] + seg[1] * nl[1]).atan2(seg[0] * u[0] + seg[1] * u[1]),
+            max_stretch,
+            profile_length: ymax - ymin,
+            end1: [x[0].rem_euclid(self.length), y[0]],
+            end2: [x[n - 1].rem_euclid(self.length), y[n - 1]],
+        }
+    }
+}

@@ -1,0 +1,250 @@
+//! EBG fibers against beam theory without fluid (physics.md §3(d)).
+
+use fibersph::fiber::relax::Relaxation;
+use fibersph::fiber::Elasticity;
+use fibersph::validate::elastica;
+
+/// A cantilever of `n` free segments clamped at s = 0 with EI = 1, L = 1: particles 0 and 1
+/// held at x = −ds/2 and +ds/2 (the clamp point is their midpoint, which holds position and
+/// tangent there), particles k ≥ 1 at s = (k − ½) ds, the tip at s = L, ds = L/(n + ½).
+fn cantilever_chain(
+    n: usize,
+    c_m: f64,
+    load: impl Fn(usize, usize, f64) -> [f64; 2],
+) -> Relaxation {
+    let np = n + 2;
+    let ds = 1.0 / (n as f64 + 0.5);
+    let x: Vec<f64> = (0..np).map(|k| (k as f64 - 0.5) * ds).collect();
+    let mut held = vec![false; np];
+    held[0] = true;
+    held[1] = true;
+    Relaxation {
+        x,
+        y: vec![0.0; np],
+        mass: ds,
+        held,
+        load: (0..np).map(|k| load(k, np, ds)).collect(),
+        elasticity: Elasticity {
+            ea: 1e4,
+            ei: 1.0,
+            c_m,
+            rest_length: ds,
+            rest_angle: 0.0,
+        },
+    }
+}
+
+fn relax(r: &mut Relaxation, tol: f64) {
+    let omega1 = 3.516 * (0.5 * r.elasticity.c_m).sqrt();
+    let out = r.run(omega1, tol, 5_000_000);
+    assert!(out.residual < tol, "not relaxed: {out:?}");
+}
+
+/// (v/L, Δ/L, θ_tip) of a cantilever of `n` segments under a tip load α = PL²/EI normal to
+/// its axis; θ_tip from the direction of the last segment.
+fn tip_loaded(n: usize, alpha: f64, c_m: f64) -> (f64, f64, f64) {
+    let mut r = cantilever_chain(n, c_m, |k, np, _| {
+        if k == np - 1 {
+            [0.0, -alpha]
+        } else {
+            [0.0, 0.0]
+        }
+    });
+    relax(&mut r, 1e-7);
+    let np = r.x.len();
+    let (dxt, dyt) = (r.x[np - 1] - r.x[np - 2], r.y[np - 1] - r.y[np - 2]);
+    (-r.y[np - 1], 1.0 - r.x[np - 1], (-dyt).atan2(dxt))
+}
+
+fn assert_close(what: &str, got: f64, want: f64, rel: f64) {
+    assert!(
+        (got - want).abs() <= rel * want.abs(),
+        "{what}: {got:.6} vs elastica {want:.6} ({:+.2} %)",
+        100.0 * (got - want) / want
+    );
+}
+
+/// Large-deflection cantilever, c_M = 2 (physical EI): the elastica within 2 % at 40 segments.
+#[test]
+fn cantilever_matches_elastica_with_physical_rigidity() {
+    for alpha in [0.5, 1.0, 2.0] {
+        let (v, d, t) = tip_loaded(40, alpha, 2.0);
+        let (ve, de, te) = elastica(alpha);
+        assert_close(&format!("α = {alpha} v/L"), v, ve, 0.02);
+        assert_close(&format!("α = {alpha} Δ/L"), d, de, 0.02);
+        assert_close(&format!("α = {alpha} θ_tip"), t, te, 0.02);
+    }
+}
+
+/// With Eq. (18) as printed (c_M = 1) the same chain behaves as if its rigidity were EI/2: it
+/// matches the elastica at 2α.
+#[test]
+fn cantilever_with_printed_moment_matches_elastica_at_twice_alpha() {
+    for alpha in [0.5, 1.0] {
+        let (v, d, t) = tip_loaded(40, alpha, 1.0);
+        let (ve, de, te) = elastica(2.0 * alpha);
+        assert_close(&format!("α = {alpha} v/L"), v, ve, 0.02);
+        assert_close(&format!("α = {alpha} Δ/L"), d, de, 0.02);
+        assert_close(&format!("α = {alpha} θ_tip"), t, te, 0.02);
+        // And it is clearly not the elastica at α.
+        let (v1, _, _) = elastica(alpha);
+        assert!((v - v1).abs() > 0.1 * v1);
+    }
+}
+
+/// Small deflection under a uniform load q: w(L) = qL⁴/(8EI) within 2 %.
+#[test]
+fn uniform_load_tip_deflection() {
+    let q = 0.08; // qL⁴/(8EI) = 0.01
+                  // Each free particle carries the load of its ds; the tip its half.
+    let mut r = cantilever_chain(40, 2.0, |k, np, ds| {
+        if k < 2 {
+            [0.0, 0.0]
+        } else if k == np - 1 {
+            [0.0, -0.5 * q * ds]
+        } else {
+            [0.0, -q * ds]
+        }
+    });
+    relax(&mut r, 1e-5);
+    let w = -r.y[r.y.len() - 1];
+    assert_close("w(L)", w, q / 8.0, 0.02);
+}
+
+// ---- The same physics through the engine: built-in cases, case files, summary.json ----
+
+use fibersph::case::{self, Case};
+use fibersph::run::{self, RunConfig};
+use fibersph::sim::Simulation;
+
+fn builtin(name: &str, set: &[&str]) -> Case {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    case::parse(case::builtin(name).unwrap(), name, &set).unwrap()
+}
+
+fn run_summary(case: &Case, tag: &str) -> serde_json::Value {
+    let dir = std::env::temp_dir().join(format!("fibersph-fiber-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    run::run(
+        case,
+        &RunConfig {
+            out_dir: dir.clone(),
+            threads: 1,
+        },
+        &mut |_| {},
+    )
+    .unwrap();
+    let s =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for f in [
+        "fiber.csv",
+        "vtk/fiber.pvd",
+        "vtk/fiber_000000.vtp",
+        "series.csv",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    s
+}
+
+/// `cantilever` (40 segments, c_M = 2) reproduces the elastica within 2 % at α = 0.5, 1, 2.
+#[test]
+fn cantilever_case_matches_elastica() {
+    for alpha in [0.5, 1.0, 2.0] {
+        let a = format!("load.alpha={alpha}");
+        let s = run_summary(&builtin("cantilever", &[&a]), &format!("cant{alpha}"));
+        let (ve, de, te) = elastica(alpha);
+        let get = |k: &str| s[k].as_f64().unwrap();
+        assert_close(
+            &format!("α = {alpha} v/L"),
+            get("tip_deflection_over_length"),
+            ve,
+            0.02,
+        );
+        assert_close(
+            &format!("α = {alpha} Δ/L"),
+            get("tip_shortening_over_length"),
+            de,
+            0.02,
+        );
+        assert_close(&format!("α = {alpha} θ_tip"), get("tip_rotation"), te, 0.02);
+    }
+}
+
+/// With `c_m = 1` (Eq. 18 as printed) the case matches the elastica at 2α.
+#[test]
+fn cantilever_case_with_printed_moment_is_twice_as_soft() {
+    let s = run_summary(
+        &builtin("cantilever", &["load.alpha=1.0", "fiber.0.c_m=1.0"]),
+        "cantcm1",
+    );
+    let (ve, _, te) = elastica(2.0);
+    assert_close(
+        "v/L",
+        s["tip_deflection_over_length"].as_f64().unwrap(),
+        ve,
+        0.02,
+    );
+    assert_close("θ_tip", s["tip_rotation"].as_f64().unwrap(), te, 0.02);
+}
+
+/// Free vibration of the paper's 5 cm fiber held at its midpoint: the first symmetric
+/// frequency is that of a cantilever of length L/2. Against Euler–Bernoulli with λ = fiber
+/// mass / length within 3 %, and within 1 % against the same beam with the tip mass the
+/// discrete chain really has (its end particle carries m for a length ds/2: μ = 0.02,
+/// β₁L = 1.83929, 45.58 Hz).
+#[test]
+fn vibration_frequency_matches_euler_bernoulli() {
+    let case = builtin("vibration", &[]);
+    let s = run_summary(&case, "vib");
+    let f = s["tip_frequency_hz"].as_f64().unwrap();
+    let n = 51.0;
+    let lambda = n * 1e-3 / 0.05;
+    let eb = 1.8751041f64.powi(2) * (2.8e-3 / (lambda * 0.025f64.powi(4))).sqrt()
+        / (2.0 * std::f64::consts::PI);
+    assert!(
+        (f / eb - 1.0).abs() < 0.03,
+        "f = {f} Hz, Euler–Bernoulli {eb} Hz"
+    );
+    let tip_mass = 1.839293508f64.powi(2) * (2.8e-3 / (1.0 * 0.025f64.powi(4))).sqrt()
+        / (2.0 * std::f64::consts::PI);
+    assert!(
+        (f / tip_mass - 1.0).abs() < 0.01,
+        "f = {f} Hz, with tip mass {tip_mass} Hz"
+    );
+    // Stretch stays below 1 % with EA from the paper's rule ("auto").
+    assert!(s["max_stretch"].as_f64().unwrap() < 0.01);
+}
+
+/// An undamped vibrating fiber keeps its energy within 0.5 % over 100 periods.
+#[test]
+fn vibration_conserves_energy() {
+    let case = builtin("vibration", &["time.t_end=2.2"]);
+    let mut sim = Simulation::new(&case);
+    let e0: f64 = {
+        let (k, u) = sim.fibers().energy(&sim.particles);
+        k + u
+    };
+    assert!(e0 > 0.0);
+    let mut worst: f64 = 0.0;
+    while sim.time() < 2.2 {
+        sim.step().unwrap();
+        if sim.steps() % 50 == 0 {
+            let (k, u) = sim.fibers().energy(&sim.particles);
+            worst = worst.max(((k + u) / e0 - 1.0).abs());
+        }
+    }
+    assert!(worst < 0.005, "energy drift {worst}");
+}
+
+/// A rigid fiber (every particle held) does not move under a load.
+#[test]
+fn rigid_fiber_stays_put() {
+    let case = builtin(
+        "cantilever",
+        &["fiber.0.constraint=rigid", "time.t_end=0.01"],
+    );
+    let s = run_summary(&case, "rigid");
+    assert!(s["tip_deflection_over_length"].as_f64().unwrap().abs() < 1e-15);
+}
