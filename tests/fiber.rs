@@ -213,6 +213,11 @@ fn vibration_frequency_matches_euler_bernoulli() {
         (f / tip_mass - 1.0).abs() < 0.01,
         "f = {f} Hz, with tip mass {tip_mass} Hz"
     );
+    eprintln!(
+        "vibration: f = {f:.4} Hz; Euler–Bernoulli {eb:.4} Hz ({:+.2} %); with tip mass {tip_mass:.4} Hz ({:+.2} %)",
+        100.0 * (f / eb - 1.0),
+        100.0 * (f / tip_mass - 1.0)
+    );
     // Stretch stays below 1 % with EA from the paper's rule ("auto").
     assert!(s["max_stretch"].as_f64().unwrap() < 0.01);
 }
@@ -235,6 +240,7 @@ fn vibration_conserves_energy() {
             worst = worst.max(((k + u) / e0 - 1.0).abs());
         }
     }
+    eprintln!("vibration: largest relative energy change over 100 periods {worst:.3e}");
     assert!(worst < 0.005, "energy drift {worst}");
 }
 
@@ -247,4 +253,20 @@ fn rigid_fiber_stays_put() {
     );
     let s = run_summary(&case, "rigid");
     assert!(s["tip_deflection_over_length"].as_f64().unwrap().abs() < 1e-15);
+}
+
+/// The `cantilever` case under a small uniform load instead of the tip load: w(L) = qL⁴/(8EI)
+/// within 2 %.
+#[test]
+fn cantilever_case_uniform_load() {
+    // q L⁴/(8 EI) = 0.01 L with L = 0.04 m, EI = 2.8e-3: q = 0.08 EI / L³.
+    let q = 0.08 * 2.8e-3 / 0.04f64.powi(3);
+    let u = format!("load.uniform=[0.0, {}]", -q);
+    let s = run_summary(&builtin("cantilever", &["load.alpha=0.0", &u]), "cantq");
+    assert_close(
+        "w(L)/L",
+        s["tip_deflection_over_length"].as_f64().unwrap(),
+        0.01,
+        0.02,
+    );
 }
