@@ -398,6 +398,50 @@ pub struct Output {
     /// Default 0. Range [0, 10000].
     #[serde(default)]
     pub profile_bins: u32,
+    /// Checkpoint interval: a number is simulated time [s]; a string with a unit is wall-clock
+    /// time ("90s", "10min", "2h"). Default "10min". A checkpoint is also written at the end
+    /// and when the run is interrupted (Ctrl-C, SIGTERM).
+    #[serde(default = "d_ckpt")]
+    pub checkpoint_every: CheckpointEvery,
+}
+
+/// Checkpoint interval (`output.checkpoint_every`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CheckpointEvery {
+    /// Simulated time [s].
+    Simulated(f64),
+    /// Wall-clock time with a unit: "90s", "10min", "2h".
+    Wall(String),
+}
+
+impl CheckpointEvery {
+    /// The wall-clock interval [s], if this is one.
+    pub fn wall_seconds(&self) -> Option<Result<f64, String>> {
+        match self {
+            CheckpointEvery::Simulated(_) => None,
+            CheckpointEvery::Wall(s) => {
+                let s = s.trim();
+                let (num, scale) = if let Some(v) = s.strip_suffix("min") {
+                    (v, 60.0)
+                } else if let Some(v) = s.strip_suffix('h') {
+                    (v, 3600.0)
+                } else if let Some(v) = s.strip_suffix('s') {
+                    (v, 1.0)
+                } else {
+                    return Some(Err(format!("`{s}` has no unit: use s, min or h")));
+                };
+                Some(
+                    num.trim()
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite() && *v > 0.0)
+                        .map(|v| v * scale)
+                        .ok_or_else(|| format!("`{s}` is not a positive duration")),
+                )
+            }
+        }
+    }
 }
 
 /// Divergence guards, checked every step.
@@ -469,6 +513,9 @@ fn d_sample() -> f64 {
 fn d_vtk() -> f64 {
     0.01
 }
+fn d_ckpt() -> CheckpointEvery {
+    CheckpointEvery::Wall("10min".into())
+}
 fn d_rmin() -> f64 {
     0.8
 }
@@ -518,6 +565,7 @@ impl Default for Output {
             sample_every: d_sample(),
             vtk_every: d_vtk(),
             profile_bins: 0,
+            checkpoint_every: d_ckpt(),
         }
     }
 }
@@ -798,6 +846,14 @@ impl Case {
         let o = &self.output;
         c.positive("output.sample_every", o.sample_every)?;
         c.within("output.vtk_every", o.vtk_every, 0.0, f64::MAX, false)?;
+        match &o.checkpoint_every {
+            CheckpointEvery::Simulated(v) => c.positive("output.checkpoint_every", *v)?,
+            w => {
+                if let Some(Err(m)) = w.wall_seconds() {
+                    return Err(c.fail("output.checkpoint_every", format!("{w:?}"), m));
+                }
+            }
+        }
         if o.profile_bins > 10_000 {
             return Err(c.fail(
                 "output.profile_bins",

@@ -60,6 +60,16 @@ pub enum Error {
     Case(#[from] CaseError),
     #[error(transparent)]
     Diverged(#[from] Divergence),
+    #[error("interrupted at t = {t:.6e} s, step {step}; checkpoint {checkpoint} (continue with `fibersph resume`)", checkpoint = checkpoint.display())]
+    Interrupted {
+        t: f64,
+        step: u64,
+        checkpoint: std::path::PathBuf,
+    },
+    #[error(transparent)]
+    Checkpoint(#[from] crate::output::checkpoint::CheckpointError),
+    #[error("cannot resume: {0}")]
+    Resume(String),
     #[error("{path}: {source}")]
     Io {
         path: String,

@@ -1,6 +1,7 @@
 //! The `fibersph` command line (design.md §1). A thin layer over the library: argument
 //! parsing, logging, the progress bar and exit codes (0 success, 1 bad input or I/O error or
-//! failed validation, 2 command-line usage error, 3 diverged simulation).
+//! failed validation, 2 command-line usage error, 3 diverged simulation, 130 interrupted by
+//! Ctrl-C or SIGTERM after writing a checkpoint).
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -10,7 +11,9 @@ use fibersph::run::{self, Progress, RunConfig};
 use fibersph::{bench, validate, Error};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
 
@@ -36,6 +39,13 @@ enum Command {
         /// Override a case key, e.g. --set time.t_end=0.2 (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Continue a run from the newest valid checkpoint in its directory.
+    Resume {
+        dir: PathBuf,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -248,15 +258,46 @@ fn cmd_run(
         out_dir.display()
     );
     let mut rep = Reporter::new();
-    let result = run::run(
-        &case,
-        &RunConfig {
-            out_dir: out_dir.clone(),
-            threads,
-        },
-        &mut |p| rep.update(p),
-    );
+    let cfg = RunConfig {
+        out_dir: out_dir.clone(),
+        threads,
+        interrupt: Some(interrupt_flag()),
+    };
+    let result = run::run(&case, &cfg, &mut |p| rep.update(p));
     rep.finish();
+    report(result, &out_dir)
+}
+
+/// The flag a first Ctrl-C or SIGTERM sets (the run then checkpoints and stops); a second one
+/// exits at once with code 130.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let installed = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    if let Err(e) = installed {
+        tracing::warn!("cannot install the Ctrl-C handler: {e}");
+    }
+    flag
+}
+
+fn cmd_resume(dir: PathBuf, threads: Option<usize>) -> Result<i32> {
+    let threads = set_threads(threads)?;
+    let mut rep = Reporter::new();
+    let cfg = RunConfig {
+        out_dir: dir.clone(),
+        threads,
+        interrupt: Some(interrupt_flag()),
+    };
+    let result = run::resume(&cfg, &mut |p| rep.update(p));
+    rep.finish();
+    report(result, &dir)
+}
+
+fn report(result: Result<run::RunReport, Error>, out_dir: &Path) -> Result<i32> {
     match result {
         Ok(r) => {
             tracing::info!(
@@ -269,6 +310,10 @@ fn cmd_run(
                 r.out_dir.display()
             );
             Ok(0)
+        }
+        Err(e @ Error::Interrupted { .. }) => {
+            eprintln!("{e}");
+            Ok(130)
         }
         Err(Error::Diverged(d)) => {
             eprintln!("error: {d}");
@@ -458,6 +503,7 @@ fn main() {
             set,
             threads,
         } => cmd_run(case, out, set, threads),
+        Command::Resume { dir, threads } => cmd_resume(dir, threads),
         Command::Cases { action } => cmd_cases(action),
         Command::Check { case, set } => cmd_check(case, set),
         Command::Bench {

@@ -24,7 +24,7 @@ pub enum Kind {
 ///
 /// Units: positions [m], velocities [m/s], density [kg/m³], pressure [Pa], mass [kg per m of
 /// depth], accelerations [m/s²], density rate [kg/(m³ s)].
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     pub x: Vec<f64>,
     pub y: Vec<f64>,

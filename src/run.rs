@@ -1,7 +1,9 @@
-//! Running a case into an output directory: the time loop, sampling, snapshots, `run.json`.
+//! Running a case into an output directory: the time loop, sampling, snapshots,
+//! checkpoints, `run.json`; and resuming a run from its checkpoint.
 
-use crate::case::{Case, DtLimit};
+use crate::case::{self, Case, CheckpointEvery, DtLimit};
 use crate::error::Error;
+use crate::output::checkpoint::{self, Checkpoint, RunnerState};
 use crate::output::runinfo::{self, RunInfo, Status};
 use crate::output::series::{FiberWriter, ProfileWriter, SeriesWriter};
 use crate::output::vtk::{self, VtkSeries};
@@ -9,6 +11,8 @@ use crate::output::write_atomic;
 use crate::particles::Kind;
 use crate::sim::{Sample, Simulation};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// How to run.
@@ -18,6 +22,20 @@ pub struct RunConfig {
     pub out_dir: PathBuf,
     /// Worker threads in use (recorded in `run.json`).
     pub threads: usize,
+    /// When set, the run finishes its step, writes a checkpoint and stops with
+    /// [`Error::Interrupted`] (set from a Ctrl-C / SIGTERM handler, or by a test).
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+impl RunConfig {
+    /// A configuration without an interrupt flag.
+    pub fn new(out_dir: impl Into<PathBuf>, threads: usize) -> Self {
+        Self {
+            out_dir: out_dir.into(),
+            threads,
+            interrupt: None,
+        }
+    }
 }
 
 /// What the progress callback sees.
@@ -53,6 +71,66 @@ struct Writers {
 }
 
 impl Writers {
+    fn create(case: &Case, sim: &Simulation, dir: &Path) -> Result<Self, Error> {
+        let io = |f: &str| {
+            let p = dir.join(f);
+            move |e| Error::io(p, e)
+        };
+        Ok(Writers {
+            series: SeriesWriter::create(&dir.join("series.csv")).map_err(io("series.csv"))?,
+            profile: match case.output.profile_bins {
+                0 => None,
+                b => Some((
+                    ProfileWriter::create(&dir.join("profile.csv")).map_err(io("profile.csv"))?,
+                    b as usize,
+                )),
+            },
+            fluid_vtk: VtkSeries::new(&dir.join("vtk"), "fluid").map_err(io("vtk"))?,
+            fiber: if sim.fibers().is_empty() {
+                None
+            } else {
+                Some((
+                    FiberWriter::create(&dir.join("fiber.csv")).map_err(io("fiber.csv"))?,
+                    VtkSeries::new(&dir.join("vtk"), "fiber").map_err(io("vtk"))?,
+                ))
+            },
+            tip_history: Vec::new(),
+        })
+    }
+
+    /// The writers of a run continuing from `r`, its files cut back to what `r` had written.
+    fn resume(case: &Case, sim: &Simulation, dir: &Path, r: &RunnerState) -> Result<Self, Error> {
+        let io = |f: &str| {
+            let p = dir.join(f);
+            move |e| Error::io(p, e)
+        };
+        Ok(Writers {
+            series: SeriesWriter::resume(&dir.join("series.csv"), r.series_rows, r.last_sample)
+                .map_err(io("series.csv"))?,
+            profile: match case.output.profile_bins {
+                0 => None,
+                b => Some((
+                    ProfileWriter::resume(&dir.join("profile.csv"), r.profile_rows)
+                        .map_err(io("profile.csv"))?,
+                    b as usize,
+                )),
+            },
+            fluid_vtk: VtkSeries::resume(&dir.join("vtk"), "fluid", r.fluid_vtk.clone())
+                .map_err(io("vtk"))?,
+            fiber: if sim.fibers().is_empty() {
+                None
+            } else {
+                Some((
+                    FiberWriter::resume(&dir.join("fiber.csv"), r.fiber_rows)
+                        .map_err(io("fiber.csv"))?,
+                    VtkSeries::resume(&dir.join("vtk"), "fiber", r.fiber_vtk.clone())
+                        .map_err(io("vtk"))?,
+                ))
+            },
+            tip_history: r.tip_history.clone(),
+        })
+    }
+
     fn sample(&mut self, sim: &Simulation, dir: &Path) -> Result<Sample, Error> {
         let s = sim.sample();
         self.series
@@ -83,20 +161,59 @@ impl Writers {
     }
 }
 
-/// Runs `case` to its end time, writing the run directory. `progress` is called after every
-/// step. A diverged run writes what it has (series rows, a last snapshot, `run.json` with
-/// status `diverged`) and returns [`Error::Diverged`].
-pub fn run(
+/// The loop counters that a checkpoint carries besides the writers.
+struct Clock {
+    next_sample: f64,
+    next_vtk: f64,
+    next_checkpoint: f64,
+    sampled_at_end: bool,
+    snapped_at_end: bool,
+}
+
+fn runner_state(w: &Writers, c: &Clock) -> RunnerState {
+    RunnerState {
+        next_sample: c.next_sample,
+        next_vtk: c.next_vtk,
+        next_checkpoint: c.next_checkpoint,
+        series_rows: w.series.rows(),
+        profile_rows: w.profile.as_ref().map_or(0, |p| p.0.rows),
+        fiber_rows: w.fiber.as_ref().map_or(0, |f| f.0.rows),
+        fluid_vtk: w.fluid_vtk.entries().to_vec(),
+        fiber_vtk: w
+            .fiber
+            .as_ref()
+            .map_or(Vec::new(), |f| f.1.entries().to_vec()),
+        last_sample: w.series.last(),
+        tip_history: w.tip_history.clone(),
+        sampled_at_end: c.sampled_at_end,
+        snapped_at_end: c.snapped_at_end,
+    }
+}
+
+/// The hash of a case that a checkpoint is tied to.
+pub fn case_hash(case: &Case) -> u64 {
+    checkpoint::fnv1a(case.to_toml().as_bytes())
+}
+
+fn write_checkpoint(
     case: &Case,
-    cfg: &RunConfig,
-    progress: &mut dyn FnMut(&Progress),
-) -> Result<RunReport, Error> {
-    let dir = &cfg.out_dir;
-    std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::io(dir, e))?;
-    write_atomic(&dir.join("case.toml"), case.to_toml().as_bytes())
-        .map_err(|e| Error::io(dir.join("case.toml"), e))?;
+    sim: &Simulation,
+    w: &Writers,
+    c: &Clock,
+    dir: &Path,
+) -> Result<PathBuf, Error> {
+    let ck = Checkpoint {
+        fibersph_version: crate::VERSION.to_string(),
+        case_hash: case_hash(case),
+        sim: sim.state(),
+        run: runner_state(w, c),
+    };
+    Ok(checkpoint::write(dir, &ck)?)
+}
+
+fn new_info(case: &Case, cfg: &RunConfig) -> RunInfo {
     let derived = case.derived();
-    let mut info = RunInfo {
+    RunInfo {
         fibersph_version: crate::VERSION.to_string(),
         git_hash: runinfo::git_hash(),
         case: case.name.clone(),
@@ -112,14 +229,29 @@ pub fn run(
         wall_s: 0.0,
         particle_updates_per_s: 0.0,
         divergence: None,
-    };
+    }
+}
+
+/// Runs `case` to its end time, writing the run directory. `progress` is called after every
+/// step. A diverged run writes what it has (series rows, a last snapshot, `run.json` with
+/// status `diverged`) and returns [`Error::Diverged`]; an interrupted one writes a checkpoint
+/// and returns [`Error::Interrupted`].
+pub fn run(
+    case: &Case,
+    cfg: &RunConfig,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<RunReport, Error> {
+    let dir = &cfg.out_dir;
+    std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::io(dir, e))?;
+    write_atomic(&dir.join("case.toml"), case.to_toml().as_bytes())
+        .map_err(|e| Error::io(dir.join("case.toml"), e))?;
+    let info = new_info(case, cfg);
     info.write(dir)
         .map_err(|e| Error::io(dir.join("run.json"), e))?;
-
-    let mut sim = Simulation::new(case);
+    let sim = Simulation::new(case);
     tracing::info!(
-        n_fluid = derived.n_fluid,
-        n_wall = derived.n_wall,
+        n_fluid = info.n_fluid,
+        n_wall = info.n_wall,
         dt = sim.dt(),
         limit = sim.dt_limit().name(),
         "case '{}' set up",
@@ -142,47 +274,112 @@ pub fn run(
     };
     write_atomic(&dir.join("vtk").join("wall.vtp"), wall_vtp.as_bytes())
         .map_err(|e| Error::io(dir.join("vtk/wall.vtp"), e))?;
-    let mut w = Writers {
-        series: SeriesWriter::create(&dir.join("series.csv"))
-            .map_err(|e| Error::io(dir.join("series.csv"), e))?,
-        profile: match case.output.profile_bins {
-            0 => None,
-            b => Some((
-                ProfileWriter::create(&dir.join("profile.csv"))
-                    .map_err(|e| Error::io(dir.join("profile.csv"), e))?,
-                b as usize,
-            )),
-        },
-        fluid_vtk: VtkSeries::new(&dir.join("vtk"), "fluid").map_err(|e| Error::io(dir, e))?,
-        fiber: if sim.fibers().is_empty() {
-            None
-        } else {
-            Some((
-                FiberWriter::create(&dir.join("fiber.csv"))
-                    .map_err(|e| Error::io(dir.join("fiber.csv"), e))?,
-                VtkSeries::new(&dir.join("vtk"), "fiber").map_err(|e| Error::io(dir, e))?,
-            ))
-        },
-        tip_history: Vec::new(),
-    };
-    let mut last = w.sample(&sim, dir)?;
+    let mut w = Writers::create(case, &sim, dir)?;
+    let last = w.sample(&sim, dir)?;
     w.snapshot(&sim, dir)?;
+    let vtk_every = case.output.vtk_every;
+    let clock = Clock {
+        next_sample: case.output.sample_every,
+        next_vtk: if vtk_every > 0.0 {
+            vtk_every
+        } else {
+            f64::INFINITY
+        },
+        next_checkpoint: match case.output.checkpoint_every {
+            CheckpointEvery::Simulated(v) => v,
+            CheckpointEvery::Wall(_) => f64::INFINITY,
+        },
+        sampled_at_end: true,
+        snapped_at_end: true,
+    };
+    drive(case, cfg, sim, w, clock, info, last, progress)
+}
 
+/// Continues the run in `cfg.out_dir` from its newest valid checkpoint (the previous one if
+/// the newest is damaged). Refuses a checkpoint of another format version or of a case that
+/// differs from the directory's `case.toml`.
+pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<RunReport, Error> {
+    let dir = &cfg.out_dir;
+    let case_path = dir.join("case.toml");
+    let loaded = case::load(&case_path.to_string_lossy(), &[])?;
+    let case = loaded.case;
+    let (ck, path, fallback) = checkpoint::read_latest(dir)?;
+    if let Some(why) = fallback {
+        tracing::warn!(
+            "{why}; resuming from the previous checkpoint {}",
+            path.display()
+        );
+    }
+    if ck.case_hash != case_hash(&case) {
+        return Err(Error::Resume(format!(
+            "{} was written for a different case than {}: the case changed since",
+            path.display(),
+            case_path.display()
+        )));
+    }
+    if ck.fibersph_version != crate::VERSION {
+        return Err(Error::Resume(format!(
+            "{} was written by fibersph {}, this is {}: resume with that version",
+            path.display(),
+            ck.fibersph_version,
+            crate::VERSION
+        )));
+    }
+    let sim = Simulation::restore(&case, ck.sim);
+    tracing::info!(
+        "resuming {} at t = {:.6e} s, step {} from {}",
+        dir.display(),
+        sim.time(),
+        sim.steps(),
+        path.display()
+    );
+    let w = Writers::resume(&case, &sim, dir, &ck.run)?;
+    let mut info = new_info(&case, cfg);
+    info.steps = sim.steps();
+    info.t = sim.time();
+    info.write(dir)
+        .map_err(|e| Error::io(dir.join("run.json"), e))?;
+    let last = ck.run.last_sample.unwrap_or_default();
+    let clock = Clock {
+        next_sample: ck.run.next_sample,
+        next_vtk: ck.run.next_vtk,
+        next_checkpoint: ck.run.next_checkpoint,
+        sampled_at_end: ck.run.sampled_at_end,
+        snapped_at_end: ck.run.snapped_at_end,
+    };
+    drive(&case, cfg, sim, w, clock, info, last, progress)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    case: &Case,
+    cfg: &RunConfig,
+    mut sim: Simulation,
+    mut w: Writers,
+    mut clock: Clock,
+    mut info: RunInfo,
+    mut last: Sample,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<RunReport, Error> {
+    let dir = &cfg.out_dir;
     let t_end = case.time.t_end;
     let sample_every = case.output.sample_every;
     let vtk_every = case.output.vtk_every;
-    let mut next_sample = sample_every;
-    let mut next_vtk = if vtk_every > 0.0 {
-        vtk_every
-    } else {
-        f64::INFINITY
+    let wall_every = case
+        .output
+        .checkpoint_every
+        .wall_seconds()
+        .and_then(Result::ok);
+    let sim_every = match case.output.checkpoint_every {
+        CheckpointEvery::Simulated(v) => v,
+        CheckpointEvery::Wall(_) => f64::INFINITY,
     };
     let mut limit = sim.dt_limit();
     let started = Instant::now();
+    let mut last_wall_checkpoint = Instant::now();
+    let first_step = sim.steps();
     // Particle updates count every moving particle (fluid and fiber).
     let n_moving = (sim.particles.len() - sim.particles.count(Kind::Wall)) as f64;
-    let mut sampled_at_end = true;
-    let mut snapped_at_end = true;
     // Stop when the next step would overshoot t_end by more than half a step.
     while sim.time() + 0.5 * sim.dt() < t_end {
         let dt = sim.dt();
@@ -213,22 +410,32 @@ pub fn run(
         }
         let eps = 1e-6 * dt;
         let mut sample = None;
-        sampled_at_end = false;
-        snapped_at_end = false;
-        if sim.time() >= next_sample - eps {
+        clock.sampled_at_end = false;
+        clock.snapped_at_end = false;
+        if sim.time() >= clock.next_sample - eps {
             last = w.sample(&sim, dir)?;
             sample = Some(last);
-            sampled_at_end = true;
-            while next_sample <= sim.time() + eps {
-                next_sample += sample_every;
+            clock.sampled_at_end = true;
+            while clock.next_sample <= sim.time() + eps {
+                clock.next_sample += sample_every;
             }
         }
-        if sim.time() >= next_vtk - eps {
+        if sim.time() >= clock.next_vtk - eps {
             w.snapshot(&sim, dir)?;
-            snapped_at_end = true;
-            while next_vtk <= sim.time() + eps {
-                next_vtk += vtk_every;
+            clock.snapped_at_end = true;
+            while clock.next_vtk <= sim.time() + eps {
+                clock.next_vtk += vtk_every;
             }
+        }
+        let due_sim = sim.time() >= clock.next_checkpoint - eps;
+        let due_wall =
+            wall_every.is_some_and(|s| last_wall_checkpoint.elapsed().as_secs_f64() >= s);
+        if due_sim || due_wall {
+            while clock.next_checkpoint <= sim.time() + eps {
+                clock.next_checkpoint += sim_every;
+            }
+            write_checkpoint(case, &sim, &w, &clock, dir)?;
+            last_wall_checkpoint = Instant::now();
         }
         progress(&Progress {
             t: sim.time(),
@@ -238,16 +445,39 @@ pub fn run(
             dt_limit: sim.dt_limit(),
             sample,
         });
+        if cfg
+            .interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+        {
+            let path = write_checkpoint(case, &sim, &w, &clock, dir)?;
+            info.status = Status::Interrupted;
+            info.steps = sim.steps();
+            info.t = sim.time();
+            info.wall_s = started.elapsed().as_secs_f64();
+            info.ended = Some(runinfo::now_utc());
+            info.write(dir)
+                .map_err(|e| Error::io(dir.join("run.json"), e))?;
+            return Err(Error::Interrupted {
+                t: sim.time(),
+                step: sim.steps(),
+                checkpoint: path,
+            });
+        }
     }
-    if !sampled_at_end {
+    if !clock.sampled_at_end {
         last = w.sample(&sim, dir)?;
+        clock.sampled_at_end = true;
     }
-    if !snapped_at_end {
+    if !clock.snapped_at_end {
         w.snapshot(&sim, dir)?;
+        clock.snapped_at_end = true;
     }
+    write_checkpoint(case, &sim, &w, &clock, dir)?;
     let wall_s = started.elapsed().as_secs_f64();
+    let steps_here = (sim.steps() - first_step) as f64;
     let ups = if wall_s > 0.0 {
-        n_moving * sim.steps() as f64 / wall_s
+        n_moving * steps_here / wall_s
     } else {
         0.0
     };

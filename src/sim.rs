@@ -9,6 +9,7 @@ use crate::fiber::chains::Fibers;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::DtControl;
 use crate::neighbors::CellGrid;
+use crate::output::checkpoint::SimState;
 use crate::particles::{Kind, Particles, PermuteScratch};
 use rayon::prelude::*;
 
@@ -19,7 +20,7 @@ const CELL_REACH: usize = 2;
 const MAX_STRETCH: f64 = 0.05;
 
 /// One row of diagnostics (see `series.csv`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Sample {
     /// Time [s].
     pub t: f64,
@@ -199,6 +200,36 @@ impl Simulation {
             }
         }
         (sim.dt, sim.dt_limit) = sim.dtc.next(v2.sqrt(), a2.sqrt());
+        sim
+    }
+
+    /// The state to checkpoint.
+    pub fn state(&self) -> SimState {
+        SimState {
+            particles: self.particles.clone(),
+            t: self.t,
+            step: self.step,
+            dt: self.dt,
+            dt_limit: self.dt_limit,
+        }
+    }
+
+    /// A simulation of `case` continuing from `state` (which must come from the same case):
+    /// the next step is bit-identical to the one the checkpointed run would have taken.
+    pub fn restore(case: &Case, state: SimState) -> Self {
+        let mut sim = Self::new(case);
+        sim.particles = state.particles;
+        sim.t = state.t;
+        sim.step = state.step;
+        sim.dt = state.dt;
+        sim.dt_limit = state.dt_limit;
+        if case.fluid.enabled {
+            // The saved order is already sorted by cell: this permutation is the identity
+            // and only rebuilds the grid for the restored positions.
+            sim.sort()
+                .expect("a checkpointed state lies inside the domain");
+        }
+        sim.fibers.update_slots(&sim.particles.id);
         sim
     }
 

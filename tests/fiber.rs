@@ -125,15 +125,7 @@ fn builtin(name: &str, set: &[&str]) -> Case {
 fn run_summary(case: &Case, tag: &str) -> serde_json::Value {
     let dir = std::env::temp_dir().join(format!("fibersph-fiber-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    run::run(
-        case,
-        &RunConfig {
-            out_dir: dir.clone(),
-            threads: 1,
-        },
-        &mut |_| {},
-    )
-    .unwrap();
+    run::run(case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
     let s =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     for f in [

@@ -176,15 +176,7 @@ fn results_do_not_depend_on_thread_count() {
             .build()
             .unwrap();
         pool.install(|| {
-            run::run(
-                &case,
-                &RunConfig {
-                    out_dir: dir.clone(),
-                    threads,
-                },
-                &mut |_| {},
-            )
-            .unwrap()
+            run::run(&case, &RunConfig::new(dir.clone(), threads), &mut |_| {}).unwrap()
         });
         out.push(std::fs::read(dir.join("series.csv")).unwrap());
         std::fs::remove_dir_all(&dir).unwrap();
@@ -211,15 +203,7 @@ fn ramp_drives_channel_and_momentum_balances() {
         ],
     );
     let dir = tmpdir("ramp");
-    let r = run::run(
-        &case,
-        &RunConfig {
-            out_dir: dir.clone(),
-            threads: 1,
-        },
-        &mut |_| {},
-    )
-    .unwrap();
+    let r = run::run(&case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
     let free = case.body_force.g_x.integral(0.05);
     let u = r.last.u_mean;
     assert!(
@@ -289,15 +273,7 @@ fn too_small_sound_speed_diverges_with_typed_error() {
         ],
     );
     let dir = tmpdir("diverge");
-    let err = run::run(
-        &case,
-        &RunConfig {
-            out_dir: dir.clone(),
-            threads: 1,
-        },
-        &mut |_| {},
-    )
-    .unwrap_err();
+    let err = run::run(&case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap_err();
     let div = match err {
         fibersph::Error::Diverged(d) => d,
         e => panic!("expected divergence, got {e}"),

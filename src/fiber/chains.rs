@@ -42,7 +42,7 @@ pub struct Chain {
 }
 
 /// What a chain looks like now, relative to its rest position.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TipState {
     /// Tip displacement along the load normal (the rest axis turned −90°) over the free
     /// length [-].

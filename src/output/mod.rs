@@ -3,6 +3,7 @@
 //! into place, so a killed run leaves only complete files; `series.csv` and `profile.csv` are
 //! appended one whole row per write and flushed.
 
+pub mod checkpoint;
 pub mod runinfo;
 pub mod series;
 pub mod vtk;

@@ -47,10 +47,35 @@ pub fn momentum_residual(prev: &Sample, cur: &Sample) -> Option<f64> {
     Some(m * (g - (cur.u_mean - prev.u_mean) / dt) - wall)
 }
 
+/// Keeps the first `lines` lines of `path` (header and rows, dropping a partial last line),
+/// atomically, and opens it for appending.
+pub fn reopen_truncated(path: &Path, lines: u64) -> std::io::Result<File> {
+    let text = std::fs::read_to_string(path)?;
+    let mut keep = String::new();
+    for line in text.split_inclusive('\n').take(lines as usize) {
+        if line.ends_with('\n') {
+            keep.push_str(line);
+        }
+    }
+    let got = keep.lines().count() as u64;
+    if got != lines {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "{} has {got} complete lines, the checkpoint expects {lines}",
+                path.display()
+            ),
+        ));
+    }
+    super::write_atomic(path, keep.as_bytes())?;
+    std::fs::OpenOptions::new().append(true).open(path)
+}
+
 /// Appends rows to `series.csv`.
 pub struct SeriesWriter {
     out: csv::Writer<BufWriter<File>>,
     last: Option<Sample>,
+    rows: u64,
 }
 
 impl SeriesWriter {
@@ -59,7 +84,31 @@ impl SeriesWriter {
         let mut out = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
         out.write_record(SERIES_COLUMNS)?;
         out.flush()?;
-        Ok(Self { out, last: None })
+        Ok(Self {
+            out,
+            last: None,
+            rows: 0,
+        })
+    }
+
+    /// Continues `path` after its first `rows` rows, the last of which was `last`.
+    pub fn resume(path: &Path, rows: u64, last: Option<Sample>) -> std::io::Result<Self> {
+        let f = reopen_truncated(path, rows + 1)?;
+        Ok(Self {
+            out: csv::Writer::from_writer(BufWriter::new(f)),
+            last,
+            rows,
+        })
+    }
+
+    /// Rows written so far (without the header).
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The last row written.
+    pub fn last(&self) -> Option<Sample> {
+        self.last
     }
 
     /// Writes one row and flushes it.
@@ -101,6 +150,7 @@ impl SeriesWriter {
         self.out.write_record(&row)?;
         self.out.flush()?;
         self.last = Some(*s);
+        self.rows += 1;
         Ok(())
     }
 }
@@ -108,6 +158,8 @@ impl SeriesWriter {
 /// Appends binned profiles to `profile.csv`: `t [s]`, `y [m]`, `u_x [m/s]`, `count [-]`.
 pub struct ProfileWriter {
     out: BufWriter<File>,
+    /// Rows written (without the header).
+    pub rows: u64,
 }
 
 impl ProfileWriter {
@@ -116,7 +168,15 @@ impl ProfileWriter {
         let mut out = BufWriter::new(File::create(path)?);
         writeln!(out, "t [s],y [m],u_x [m/s],count [-]")?;
         out.flush()?;
-        Ok(Self { out })
+        Ok(Self { out, rows: 0 })
+    }
+
+    /// Continues `path` after its first `rows` rows.
+    pub fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
+        Ok(Self {
+            out: BufWriter::new(reopen_truncated(path, rows + 1)?),
+            rows,
+        })
     }
 
     /// Writes the profile at time `t` and flushes.
@@ -125,6 +185,7 @@ impl ProfileWriter {
         for b in bins {
             buf.push_str(&format!("{t:.9e},{:.9e},{:.9e},{}\n", b.y, b.u_x, b.count));
         }
+        self.rows += bins.len() as u64;
         self.out.write_all(buf.as_bytes())?;
         self.out.flush()
     }
@@ -134,6 +195,8 @@ impl ProfileWriter {
 /// `y [m]`, `vx [m/s]`, `vy [m/s]`, `fx [N/m]`, `fy [N/m]` (tension + bending + external).
 pub struct FiberWriter {
     out: BufWriter<File>,
+    /// Rows written (without the header).
+    pub rows: u64,
 }
 
 impl FiberWriter {
@@ -145,7 +208,15 @@ impl FiberWriter {
             "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],fx [N/m],fy [N/m]"
         )?;
         out.flush()?;
-        Ok(Self { out })
+        Ok(Self { out, rows: 0 })
+    }
+
+    /// Continues `path` after its first `rows` rows.
+    pub fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
+        Ok(Self {
+            out: BufWriter::new(reopen_truncated(path, rows + 1)?),
+            rows,
+        })
     }
 
     /// Writes every fiber particle at time `t` and flushes.
@@ -169,6 +240,7 @@ impl FiberWriter {
                     ch.force[k][0],
                     ch.force[k][1]
                 ));
+                self.rows += 1;
             }
         }
         self.out.write_all(buf.as_bytes())?;

@@ -226,6 +226,18 @@ impl VtkSeries {
         })
     }
 
+    /// A series continuing with the snapshots `entries` (time, file) already written.
+    pub fn resume(dir: &Path, name: &str, entries: Vec<(f64, String)>) -> std::io::Result<Self> {
+        let mut s = Self::new(dir, name)?;
+        s.entries = entries;
+        Ok(s)
+    }
+
+    /// The snapshots written: (time [s], file name).
+    pub fn entries(&self) -> &[(f64, String)] {
+        &self.entries
+    }
+
     /// Number of snapshots written.
     pub fn len(&self) -> usize {
         self.entries.len()
