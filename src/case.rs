@@ -918,6 +918,17 @@ impl Case {
                 return Err(c.fail(&key("center"), format!("{:?}", fc.center), "must be finite"));
             }
             let layout = fc.layout(d.dx);
+            if (layout.spacing / d.dx - 1.0).abs() > 0.01 {
+                return Err(c.fail(
+                    &key("count"),
+                    layout.positions.len(),
+                    format!(
+                        "gives a particle spacing of {:.4e} m; it must be domain.dx = {:.4e} m \
+                         within 1 % (leave count out to get it)",
+                        layout.spacing, d.dx
+                    ),
+                ));
+            }
             let (lo, hi) = (-band, d.height + band);
             if let Some((x, y)) = layout.positions.iter().find(|p| !(p.1 > lo && p.1 < hi)) {
                 return Err(c.fail(
@@ -936,6 +947,21 @@ impl Case {
             return Err(c.fail("guards.density_min", g.density_min, "allowed range (0, 1)"));
         }
         c.within("guards.density_max", g.density_max, 1.0, 10.0, true)?;
+        if self.fluid.enabled {
+            let u = self.derived().u_ref;
+            if u > self.fluid.sound_speed {
+                return Err(c.fail(
+                    "fluid.sound_speed",
+                    self.fluid.sound_speed,
+                    format!(
+                        "must be at least 10 × the expected largest velocity ({u:.3e} m/s, \
+                         the free acceleration ∫g dt or the laminar centreline speed) to keep \
+                         density errors ~ Ma² small; below 1 × (Mach > 1) it is refused, \
+                         between 1 × and 10 × `fibersph check` and `run` warn"
+                    ),
+                ));
+            }
+        }
         if let DtSetting::Fixed(dt) = self.time.dt {
             let limit = self.fiber_dt_limit();
             if dt > limit * (1.0 + 1e-9) {
@@ -1282,7 +1308,8 @@ mod tests {
         assert_eq!(l.positions.len(), 42);
         assert!(l.held[0] && l.held[1] && !l.held[2]);
         assert!((l.positions[0].0 + l.positions[1].0 - 2.0 * 0.05).abs() < 1e-15);
-        assert!((l.positions[41].0 - 0.09).abs() < 1e-12);
+        assert!((l.positions[41].0 - 0.0905).abs() < 1e-12);
+        assert!((l.spacing - 1e-3).abs() < 1e-15);
     }
 
     #[test]

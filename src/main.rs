@@ -318,7 +318,10 @@ fn report(result: Result<run::RunReport, Error>, out_dir: &Path) -> Result<i32> 
         Err(Error::Diverged(d)) => {
             eprintln!("error: {d}");
             eprintln!(
-                "what was written is valid: see {}/series.csv and the last snapshot in {}/vtk/fluid.pvd",
+                "what was written is valid: open {}/blowup_{}.vtp (the particles around particle {}) or the last snapshot in {}/vtk/fluid.pvd; rows up to the divergence are in {}/series.csv",
+                out_dir.display(),
+                d.step,
+                d.particle,
                 out_dir.display(),
                 out_dir.display()
             );

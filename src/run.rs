@@ -248,6 +248,16 @@ pub fn run(
     let info = new_info(case, cfg);
     info.write(dir)
         .map_err(|e| Error::io(dir.join("run.json"), e))?;
+    let derived = case.derived();
+    if case.fluid.enabled && derived.mach > 0.1 {
+        tracing::warn!(
+            "expected Mach number {:.3} > 0.1 (velocity scale {:.3e} m/s, c = {} m/s): density errors ~ Ma² = {:.1} %; consider a larger fluid.sound_speed",
+            derived.mach,
+            derived.u_ref,
+            case.fluid.sound_speed,
+            100.0 * derived.mach * derived.mach
+        );
+    }
     let sim = Simulation::new(case);
     tracing::info!(
         n_fluid = info.n_fluid,
@@ -386,6 +396,23 @@ fn drive(
         if let Err(div) = sim.step() {
             let _ = w.sample(&sim, dir);
             let snap = w.snapshot(&sim, dir);
+            let blowup = dir.join(format!("blowup_{}.vtp", div.step));
+            let near = vtk::neighbourhood_vtp(
+                &sim.particles,
+                div.x,
+                div.y,
+                10.0 * case.h(),
+                case.domain.length,
+            );
+            match write_atomic(&blowup, near.as_bytes()) {
+                Ok(()) => tracing::warn!(
+                    "the particles within 10h of particle {} are in {}; the last good checkpoint (if any) is in {}",
+                    div.particle,
+                    blowup.display(),
+                    checkpoint::dir_of(dir).display()
+                ),
+                Err(e) => tracing::warn!("cannot write {}: {e}", blowup.display()),
+            }
             info.status = Status::Diverged;
             info.divergence = Some(div.clone());
             info.steps = sim.steps();

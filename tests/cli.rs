@@ -189,14 +189,18 @@ fn diverged_run_exits_with_code_3() {
             "--set",
             "body_force.g_x=50",
             "--set",
-            "time.t_end=0.5",
+            "time.t_end=0.0095",
+            "--set",
+            "guards.density_max=1.00002",
+            "--set",
+            "guards.density_min=0.99998",
         ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("diverged at t =") && err.contains("particle"),
+        err.contains("diverged at t =") && err.contains("particle") && err.contains("blowup_"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

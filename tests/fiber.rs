@@ -241,7 +241,11 @@ fn vibration_conserves_energy() {
 fn rigid_fiber_stays_put() {
     let case = builtin(
         "cantilever",
-        &["fiber.0.constraint=rigid", "time.t_end=0.01"],
+        &[
+            "fiber.0.constraint=rigid",
+            "fiber.0.length=0.04",
+            "time.t_end=0.01",
+        ],
     );
     let s = run_summary(&case, "rigid");
     assert!(s["tip_deflection_over_length"].as_f64().unwrap().abs() < 1e-15);
@@ -251,8 +255,8 @@ fn rigid_fiber_stays_put() {
 /// within 2 %.
 #[test]
 fn cantilever_case_uniform_load() {
-    // q L⁴/(8 EI) = 0.01 L with L = 0.04 m, EI = 2.8e-3: q = 0.08 EI / L³.
-    let q = 0.08 * 2.8e-3 / 0.04f64.powi(3);
+    // q L⁴/(8 EI) = 0.01 L with L = 0.0405 m, EI = 2.8e-3: q = 0.08 EI / L³.
+    let q = 0.08 * 2.8e-3 / 0.0405f64.powi(3);
     let u = format!("load.uniform=[0.0, {}]", -q);
     let s = run_summary(&builtin("cantilever", &["load.alpha=0.0", &u]), "cantq");
     assert_close(

@@ -258,10 +258,13 @@ fn particle_walls_keep_channel_at_rest() {
     assert!(s.u_max < 1e-3, "max |u| = {}", s.u_max);
 }
 
-/// A guard stops a run whose sound speed is far too small: typed error with time, step and
-/// particle, and run.json says `diverged`.
+/// A guard stops the run: with c = 0.5 m/s and g = 50 m/s² (Mach ≈ 0.9 at the end, which
+/// validation lets through with a warning) the density error leaves a tight band
+/// (|ρ/ρ0 − 1| ≤ 2e-5); the run stops with the typed error (time, step, particle), writes
+/// `blowup_<step>.vtp`, and run.json says `diverged`. (A sound speed below the expected
+/// velocity itself is refused by validation, see tests/bad_cases/.)
 #[test]
-fn too_small_sound_speed_diverges_with_typed_error() {
+fn density_guard_stops_run_with_typed_error() {
     let case = builtin(
         "channel",
         &[
@@ -269,7 +272,9 @@ fn too_small_sound_speed_diverges_with_typed_error() {
             "domain.height=0.02",
             "fluid.sound_speed=0.5",
             "body_force.g_x=50.0",
-            "time.t_end=0.5",
+            "time.t_end=0.0095",
+            "guards.density_max=1.00002",
+            "guards.density_min=0.99998",
         ],
     );
     let dir = tmpdir("diverge");
@@ -287,5 +292,7 @@ fn too_small_sound_speed_diverges_with_typed_error() {
     assert_eq!(info["divergence"]["step"], div.step);
     let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
     assert!(series.lines().count() >= 2);
+    let blowup = std::fs::read_to_string(dir.join(format!("blowup_{}.vtp", div.step))).unwrap();
+    assert!(blowup.contains("<VTKFile") && !blowup.contains("NumberOfPoints=\"0\""));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -131,7 +131,26 @@ fn indices_by_id(p: &Particles, kind: Kind) -> Vec<usize> {
 
 /// The `.vtp` text of the particles of `kind`.
 pub fn particles_vtp(p: &Particles, kind: Kind) -> String {
-    let idx = indices_by_id(p, kind);
+    subset_vtp(p, indices_by_id(p, kind))
+}
+
+/// The `.vtp` text of the particles of every kind within `radius` [m] of `(x, y)` (minimum
+/// image in x with period `length`): the neighbourhood of a particle where a guard fired.
+pub fn neighbourhood_vtp(p: &Particles, x: f64, y: f64, radius: f64, length: f64) -> String {
+    let mut idx: Vec<usize> = (0..p.len())
+        .filter(|&i| {
+            let dx = crate::neighbors::min_image(p.x[i] - x, length);
+            let dy = p.y[i] - y;
+            // NaN positions are kept: they are what one wants to see.
+            let r2 = dx * dx + dy * dy;
+            r2 <= radius * radius || r2.is_nan()
+        })
+        .collect();
+    idx.sort_unstable_by_key(|&i| p.id[i]);
+    subset_vtp(p, idx)
+}
+
+fn subset_vtp(p: &Particles, idx: Vec<usize>) -> String {
     let xy: Vec<(f64, f64)> = idx.iter().map(|&i| (p.x[i], p.y[i])).collect();
     let arrays = [
         Array::F64 {
