@@ -793,6 +793,14 @@ impl Case {
                 format!("must be a whole number (≥ 1) of domain.dx = {}", d.dx),
             ));
         }
+        let cells = (d.length / d.dx) * ((d.height / d.dx) + 2.0 * f64::from(self.walls.rows));
+        if cells > 2e8 {
+            return Err(c.fail(
+                "domain.dx",
+                d.dx,
+                format!("gives {cells:.3e} lattice sites (fluid and walls); at most 2e8"),
+            ));
+        }
         let h = d.dx * d.h_over_dx;
         if d.length < 5.0 * h - 1e-12 * h {
             return Err(c.fail(
@@ -903,6 +911,14 @@ impl Case {
                 c.positive(&key("mass"), m)?;
             }
             c.within(&key("damping"), fc.damping, 0.0, f64::MAX, false)?;
+            let n = fc.particle_count(d.dx);
+            if n > 100_000 {
+                return Err(c.fail(
+                    &key("length"),
+                    fc.length,
+                    format!("gives {n} particles at dx = {}; at most 100000", d.dx),
+                ));
+            }
             let free = fc.layout(d.dx).free_length;
             if !fc.initial_deflection.is_finite() || fc.initial_deflection.abs() > 0.1 * free {
                 return Err(c.fail(
