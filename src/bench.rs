@@ -10,7 +10,12 @@ use crate::sim::Simulation;
 use std::time::Instant;
 
 /// The `--set` overrides that turn the built-in `channel` case into the reference workload.
-pub const REFERENCE_OVERRIDES: &[&str] = &["body_force.g_x=1.0", "time.dt=1e-6", "time.t_end=1.0"];
+pub const REFERENCE_OVERRIDES: &[&str] = &[
+    "body_force.g_x=1.0",
+    "time.dt=1e-6",
+    "time.t_end=1.0",
+    "porous.enabled=false",
+];
 
 /// The reference workload, with further overrides.
 pub fn reference_case(extra: &[String]) -> Result<Case, CaseError> {

@@ -64,6 +64,8 @@ pub struct Case {
     pub cohesion: CohesionCase,
     #[serde(default)]
     pub body_force: BodyForce,
+    #[serde(default)]
+    pub porous: Porous,
     pub time: Time,
     #[serde(default)]
     pub output: Output,
@@ -332,6 +334,50 @@ pub struct CohesionCase {
     /// that the force is balanced next to a wall as in the bulk.
     #[serde(default = "yes")]
     pub with_walls: bool,
+}
+
+/// The porous damping layer of Eqs. (23)–(25) (physics.md §2.8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Porous {
+    /// Damp u_y of the fluid in the layer. Default false (the built-in paper channels: true).
+    #[serde(default)]
+    pub enabled: bool,
+    /// Start of the layer in x [m]. Default 0 (the inlet, just downstream of the periodic
+    /// seam). Range [0, domain.length).
+    #[serde(default)]
+    pub x_start: f64,
+    /// Thickness in x [m]. Default 0.05. Range (0, domain.length].
+    #[serde(default = "d_porous_thickness")]
+    pub thickness: f64,
+    /// Porosity n_w [-]. Default 0.9 (the paper). Range (0, 1).
+    #[serde(default = "d_porosity")]
+    pub porosity: f64,
+    /// Grain diameter d [m]. Default 1e-3 (the paper). > 0.
+    #[serde(default = "d_grain")]
+    pub grain_diameter: f64,
+}
+
+impl Default for Porous {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            x_start: 0.0,
+            thickness: d_porous_thickness(),
+            porosity: d_porosity(),
+            grain_diameter: d_grain(),
+        }
+    }
+}
+
+fn d_porous_thickness() -> f64 {
+    0.05
+}
+fn d_porosity() -> f64 {
+    0.9
+}
+fn d_grain() -> f64 {
+    1e-3
 }
 
 /// The body force acting on every moving particle.
@@ -832,6 +878,23 @@ impl Case {
         }
         if !self.body_force.g_y.is_finite() {
             return Err(c.fail("body_force.g_y", self.body_force.g_y, "must be finite"));
+        }
+        let po = &self.porous;
+        if po.enabled {
+            c.within("porous.x_start", po.x_start, 0.0, d.length, false)?;
+            if po.x_start >= d.length {
+                return Err(c.fail(
+                    "porous.x_start",
+                    po.x_start,
+                    format!("allowed range [0, {})", d.length),
+                ));
+            }
+            c.within("porous.thickness", po.thickness, 0.0, d.length, true)?;
+            c.within("porous.porosity", po.porosity, 0.0, 1.0, true)?;
+            if po.porosity >= 1.0 {
+                return Err(c.fail("porous.porosity", po.porosity, "allowed range (0, 1)"));
+            }
+            c.positive("porous.grain_diameter", po.grain_diameter)?;
         }
         let t = &self.time;
         c.positive("time.t_end", t.t_end)?;

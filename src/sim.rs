@@ -2,6 +2,7 @@
 //! guards (see [`crate::integrate`] for the scheme).
 
 use crate::boundary::periodic::wrap;
+use crate::boundary::porous::PorousLayer;
 use crate::boundary::walls::{self, MirrorWalls, WallModel};
 use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
@@ -76,6 +77,7 @@ pub struct Simulation {
     density_rates: Vec<f64>,
     pairs: rates::PairList,
     fibers: Fibers,
+    porous: Option<PorousLayer>,
     t: f64,
     step: u64,
     dt: f64,
@@ -166,6 +168,16 @@ impl Simulation {
             density_rates: Vec::new(),
             pairs: rates::PairList::with_stride(rates::PairList::stride_for(case.domain.h_over_dx)),
             fibers,
+            porous: case.porous.enabled.then(|| {
+                PorousLayer::new(
+                    case.porous.x_start,
+                    case.porous.thickness,
+                    case.porous.porosity,
+                    case.porous.grain_diameter,
+                    case.fluid.viscosity / case.fluid.density,
+                    case.domain.length,
+                )
+            }),
             t: 0.0,
             step: 0,
             dt: 0.0,
@@ -425,6 +437,7 @@ impl Simulation {
         let guards = &self.case.guards;
         let (dmin, dmax) = (guards.density_min * rho0, guards.density_max * rho0);
         let height = self.case.domain.height;
+        let porous = self.porous;
         let p = &mut self.particles;
         let xs = &p.x;
         let ids = &p.id;
@@ -449,6 +462,12 @@ impl Simulation {
                 *vx += 0.5 * dt * (r.ax - *ax);
                 *vy += 0.5 * dt * (r.ay - *ay);
                 (*ax, *ay) = (r.ax, r.ay);
+                // Eq. (23): implicit damping of u_y in the porous layer.
+                if let Some(layer) = &porous {
+                    if fluid && layer.contains(xs[i]) {
+                        *vy = layer.damp(*vy, vx.hypot(*vy), dt);
+                    }
+                }
                 let breach = if !(xs[i].is_finite()
                     && y.is_finite()
                     && vx.is_finite()

@@ -183,6 +183,8 @@ fn diverged_run_exits_with_code_3() {
             "--set",
             "domain.length=0.04",
             "--set",
+            "porous.enabled=false",
+            "--set",
             "domain.height=0.02",
             "--set",
             "fluid.sound_speed=0.5",

@@ -77,6 +77,7 @@ fn channel_at_rest_stays_at_rest() {
         "channel",
         &[
             "domain.length=0.04",
+            "porous.enabled=false",
             "domain.height=0.02",
             "body_force.g_x=0.0",
             "time.t_end=0.05",
@@ -243,6 +244,7 @@ fn particle_walls_keep_channel_at_rest() {
         "channel",
         &[
             "domain.length=0.04",
+            "porous.enabled=false",
             "domain.height=0.02",
             "walls.model=particles",
             "body_force.g_x=0.0",
@@ -269,6 +271,7 @@ fn density_guard_stops_run_with_typed_error() {
         "channel",
         &[
             "domain.length=0.04",
+            "porous.enabled=false",
             "domain.height=0.02",
             "fluid.sound_speed=0.5",
             "body_force.g_x=50.0",
@@ -295,4 +298,52 @@ fn density_guard_stops_run_with_typed_error() {
     let blowup = std::fs::read_to_string(dir.join(format!("blowup_{}.vtp", div.step))).unwrap();
     assert!(blowup.contains("<VTKFile") && !blowup.contains("NumberOfPoints=\"0\""));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The porous layer (Eq. 23) damps u_y inside x ∈ [0, 0.05) only, implicitly:
+/// u_y = u_y' / (1 + λ(|u|) Δt) against the same step without the layer, and leaves u_x and
+/// everything outside the layer exactly as they were.
+#[test]
+fn porous_layer_damps_vertical_velocity_inside_only() {
+    let set = [
+        "domain.length=0.1",
+        "domain.height=0.02",
+        "body_force.g_x=0.0",
+    ];
+    let on = builtin("channel", &set);
+    let mut off_set = set.to_vec();
+    off_set.push("porous.enabled=false");
+    let off = builtin("channel", &off_set);
+    assert!(on.porous.enabled && !off.porous.enabled);
+    let layer = fibersph::boundary::porous::PorousLayer::new(0.0, 0.05, 0.9, 1e-3, 4e-6, 0.1);
+    let mut a = Simulation::new(&on);
+    let mut b = Simulation::new(&off);
+    for s in [&mut a, &mut b] {
+        for i in 0..s.particles.len() {
+            let y = s.particles.y[i];
+            s.particles.vx[i] = 0.1;
+            s.particles.vy[i] = 0.01 * (std::f64::consts::PI * y / 0.02).sin();
+        }
+    }
+    let dt = a.dt();
+    a.step().unwrap();
+    b.step().unwrap();
+    let (pa, pb) = (&a.particles, &b.particles);
+    let mut inside = 0;
+    for i in 0..pa.len() {
+        assert_eq!(pa.id[i], pb.id[i]);
+        assert_eq!(pa.vx[i], pb.vx[i]);
+        if layer.contains(pa.x[i]) {
+            let want = pb.vy[i] / (1.0 + layer.rate(pb.vx[i].hypot(pb.vy[i])) * dt);
+            assert!(
+                (pa.vy[i] - want).abs() <= 1e-15 * want.abs().max(1e-300),
+                "particle {}",
+                pa.id[i]
+            );
+            inside += 1;
+        } else {
+            assert_eq!(pa.vy[i], pb.vy[i]);
+        }
+    }
+    assert_eq!(inside, 50 * 20);
 }

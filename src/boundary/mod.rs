@@ -2,4 +2,5 @@
 
 pub mod body_force;
 pub mod periodic;
+pub mod porous;
 pub mod walls;
