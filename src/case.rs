@@ -17,7 +17,7 @@ pub const CASE_VERSION: u32 = 1;
 pub const BUILTIN: &[(&str, &str, &str)] = &[
     (
         "demo",
-        "the default case: the paper's channel at dx = 2 mm under the Eq. (2) ramp, 0.2 s",
+        "the default case: the paper's 3.3 cm fiber in its channel at dx = 2 mm, to t = 0.8 s",
         include_str!("../cases/demo.toml"),
     ),
     (
@@ -39,6 +39,26 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
         "vibration",
         "the paper's 5 cm fiber, midpoint fixed, vibrating freely in vacuum",
         include_str!("../cases/vibration.toml"),
+    ),
+    (
+        "paper-rigid-2.0",
+        "the paper's rigid 2.0 cm fiber (all held) in its channel, dx = 1 mm, to t = 4 s",
+        include_str!("../cases/paper-rigid-2.0.toml"),
+    ),
+    (
+        "paper-flex-3.3",
+        "the paper's flexible 3.3 cm fiber (midpoint fixed), dx = 1 mm, to t = 4 s",
+        include_str!("../cases/paper-flex-3.3.toml"),
+    ),
+    (
+        "paper-flex-5.0",
+        "the paper's flexible 5.0 cm fiber (midpoint fixed), dx = 1 mm, to t = 4 s",
+        include_str!("../cases/paper-flex-5.0.toml"),
+    ),
+    (
+        "paper-flex-8.0",
+        "the paper's flexible 8.0 cm fiber (midpoint fixed), dx = 1 mm, to t = 4 s",
+        include_str!("../cases/paper-flex-8.0.toml"),
     ),
 ];
 
@@ -939,14 +959,6 @@ impl Case {
                 "the domain is empty: enable the fluid or add a [[fiber]]",
             ));
         }
-        if self.fluid.enabled && !self.fiber.is_empty() {
-            return Err(c.fail(
-                "fiber",
-                format!("{} fiber(s)", self.fiber.len()),
-                "fibers in a fluid need the fluid–fiber coupling, which this version does not \
-                 have yet: set fluid.enabled = false to run fibers in vacuum",
-            ));
-        }
         c.within("load.alpha", self.load.alpha, 0.0, 1000.0, false)?;
         if self.load.uniform.iter().any(|v| !v.is_finite()) {
             return Err(c.fail(
@@ -997,18 +1009,23 @@ impl Case {
                 return Err(c.fail(&key("center"), format!("{:?}", fc.center), "must be finite"));
             }
             let layout = fc.layout(d.dx);
-            if (layout.spacing / d.dx - 1.0).abs() > 0.01 {
+            if (layout.spacing / d.dx - 1.0).abs() > 0.05 {
                 return Err(c.fail(
                     &key("count"),
                     layout.positions.len(),
                     format!(
                         "gives a particle spacing of {:.4e} m; it must be domain.dx = {:.4e} m \
-                         within 1 % (leave count out to get it)",
+                         within 5 % (leave count out to get it)",
                         layout.spacing, d.dx
                     ),
                 ));
             }
-            let (lo, hi) = (-band, d.height + band);
+            // In a fluid the fiber must lie between the walls; in vacuum inside the band.
+            let (lo, hi) = if self.fluid.enabled {
+                (0.0, d.height)
+            } else {
+                (-band, d.height + band)
+            };
             if let Some((x, y)) = layout.positions.iter().find(|p| !(p.1 > lo && p.1 < hi)) {
                 return Err(c.fail(
                     &key("center"),

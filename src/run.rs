@@ -131,8 +131,17 @@ impl Writers {
         })
     }
 
-    fn sample(&mut self, sim: &Simulation, dir: &Path) -> Result<Sample, Error> {
-        let s = sim.sample();
+    fn sample(&mut self, sim: &mut Simulation, dir: &Path) -> Result<Sample, Error> {
+        let mut s = sim.sample();
+        // Fluid forces as means over the interval since the previous row.
+        if let Some(f) = sim.take_interval_forces() {
+            s.wall_force_x = f.wall[0];
+            s.wall_force_y = f.wall[1];
+            if s.drag.is_some() {
+                s.drag = Some(f.drag);
+            }
+        }
+        let sim = &*sim;
         self.series
             .write(&s)
             .map_err(|e| Error::io(dir.join("series.csv"), e))?;
@@ -258,7 +267,7 @@ pub fn run(
             100.0 * derived.mach * derived.mach
         );
     }
-    let sim = Simulation::new(case);
+    let mut sim = Simulation::new(case);
     tracing::info!(
         n_fluid = info.n_fluid,
         n_wall = info.n_wall,
@@ -285,7 +294,7 @@ pub fn run(
     write_atomic(&dir.join("vtk").join("wall.vtp"), wall_vtp.as_bytes())
         .map_err(|e| Error::io(dir.join("vtk/wall.vtp"), e))?;
     let mut w = Writers::create(case, &sim, dir)?;
-    let last = w.sample(&sim, dir)?;
+    let last = w.sample(&mut sim, dir)?;
     w.snapshot(&sim, dir)?;
     let vtk_every = case.output.vtk_every;
     let clock = Clock {
@@ -394,7 +403,7 @@ fn drive(
     while sim.time() + 0.5 * sim.dt() < t_end {
         let dt = sim.dt();
         if let Err(div) = sim.step() {
-            let _ = w.sample(&sim, dir);
+            let _ = w.sample(&mut sim, dir);
             let snap = w.snapshot(&sim, dir);
             let blowup = dir.join(format!("blowup_{}.vtp", div.step));
             let near = vtk::neighbourhood_vtp(
@@ -440,7 +449,7 @@ fn drive(
         clock.sampled_at_end = false;
         clock.snapped_at_end = false;
         if sim.time() >= clock.next_sample - eps {
-            last = w.sample(&sim, dir)?;
+            last = w.sample(&mut sim, dir)?;
             sample = Some(last);
             clock.sampled_at_end = true;
             while clock.next_sample <= sim.time() + eps {
@@ -493,7 +502,7 @@ fn drive(
         }
     }
     if !clock.sampled_at_end {
-        last = w.sample(&sim, dir)?;
+        last = w.sample(&mut sim, dir)?;
         clock.sampled_at_end = true;
     }
     if !clock.snapped_at_end {

@@ -45,11 +45,64 @@ pub struct Sample {
     pub fluid_mass: f64,
     /// The first fiber's state, if there is a fiber.
     pub fiber: Option<crate::fiber::chains::TipState>,
+    /// The fluid force on all fibers, if there are fibers in a fluid.
+    pub drag: Option<rates::Drag>,
 }
 
 /// The bin of `y` among `bins` equal bins across [0, `height`] (clamped to the end bins).
 pub fn profile_bin(y: f64, height: f64, bins: usize) -> usize {
     ((y / height * bins as f64).floor().max(0.0) as usize).min(bins - 1)
+}
+
+/// The forces whose time averages `series.csv` reports: the fluid force on the fibers and on
+/// the walls [N per m of depth].
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Forces {
+    pub drag: rates::Drag,
+    pub wall: [f64; 2],
+}
+
+/// Time integrals of [`Forces`] since the last sample (trapezoidal rule over the steps), so
+/// that the rows of `series.csv` carry interval means, free of the aliasing of forces that
+/// fluctuate faster than the sample interval.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Impulses {
+    /// The forces at the end of the last step.
+    pub last: Forces,
+    /// ∫ F dt since the last sample [N s per m].
+    pub sum: Forces,
+    /// The time integrated [s].
+    pub time: f64,
+}
+
+impl Impulses {
+    fn add(&mut self, cur: Forces, dt: f64) {
+        let (a, b) = (&self.last, &cur);
+        self.sum.drag =
+            self.sum
+                .drag
+                .combine(1.0, &a.drag.combine(0.5 * dt, &b.drag, 0.5 * dt), 1.0);
+        for k in 0..2 {
+            self.sum.wall[k] += 0.5 * dt * (a.wall[k] + b.wall[k]);
+        }
+        self.time += dt;
+        self.last = cur;
+    }
+
+    /// The means since the last call (None if no time passed) and a fresh start.
+    fn take(&mut self) -> Option<Forces> {
+        if self.time <= 0.0 {
+            return None;
+        }
+        let inv = 1.0 / self.time;
+        let mean = Forces {
+            drag: self.sum.drag.combine(inv, &rates::Drag::default(), 0.0),
+            wall: [self.sum.wall[0] * inv, self.sum.wall[1] * inv],
+        };
+        self.sum = Forces::default();
+        self.time = 0.0;
+        Some(mean)
+    }
 }
 
 /// One bin of a velocity profile across the channel.
@@ -78,6 +131,7 @@ pub struct Simulation {
     pairs: rates::PairList,
     fibers: Fibers,
     porous: Option<PorousLayer>,
+    impulses: Impulses,
     t: f64,
     step: u64,
     dt: f64,
@@ -178,6 +232,7 @@ impl Simulation {
                     case.domain.length,
                 )
             }),
+            impulses: Impulses::default(),
             t: 0.0,
             step: 0,
             dt: 0.0,
@@ -212,7 +267,35 @@ impl Simulation {
             }
         }
         (sim.dt, sim.dt_limit) = sim.dtc.next(v2.sqrt(), a2.sqrt());
+        sim.impulses.last = sim.forces();
         sim
+    }
+
+    /// The fluid force on the fibers and on the walls now (zero without fluid).
+    fn forces(&self) -> Forces {
+        if !self.case.fluid.enabled {
+            return Forces::default();
+        }
+        let (wx, wy) = rates::wall_force(
+            &self.model,
+            &self.grid,
+            &self.particles,
+            self.case.domain.height,
+        );
+        Forces {
+            drag: if self.fibers.is_empty() {
+                rates::Drag::default()
+            } else {
+                rates::fiber_drag(&self.model, &self.grid, &self.particles)
+            },
+            wall: [wx, wy],
+        }
+    }
+
+    /// The mean fluid forces on fibers and walls since the last call (None right after the
+    /// start), and a fresh interval.
+    pub fn take_interval_forces(&mut self) -> Option<Forces> {
+        self.impulses.take()
     }
 
     /// The state to checkpoint.
@@ -223,6 +306,7 @@ impl Simulation {
             step: self.step,
             dt: self.dt,
             dt_limit: self.dt_limit,
+            impulses: self.impulses,
         }
     }
 
@@ -235,6 +319,7 @@ impl Simulation {
         sim.step = state.step;
         sim.dt = state.dt;
         sim.dt_limit = state.dt_limit;
+        sim.impulses = state.impulses;
         if case.fluid.enabled {
             // The saved order is already sorted by cell: this permutation is the identity
             // and only rebuilds the grid for the restored positions.
@@ -338,9 +423,7 @@ impl Simulation {
                 .resize(self.particles.len(), rates::Rate::default());
         }
         if !self.fibers.is_empty() {
-            let (stretch, i) = self
-                .fibers
-                .accelerations(&self.particles, g, &mut self.rates);
+            let (stretch, i) = self.fibers.accelerations(&self.particles, &mut self.rates);
             if stretch > MAX_STRETCH {
                 return Err(self.divergence(i, Breach::FiberStretch { stretch }));
             }
@@ -412,20 +495,18 @@ impl Simulation {
                 .into_par_iter()
                 .with_min_len(2048)
                 .for_each(|(rho, pp, drho, vx, vy, ax, ay, d, kind, por2, irho)| {
-                    if *kind != Kind::Fluid {
-                        // Wall and fiber particles keep ρ and p (Adami walls set both later).
+                    if *kind == Kind::Wall {
+                        // Wall particles keep ρ and p (Adami walls set both later).
                         *irho = 1.0 / *rho;
                         *por2 = *pp * *irho * *irho;
-                        if *kind == Kind::Wall {
-                            return;
-                        }
-                    } else {
-                        *drho = *d;
-                        *rho += dt * *d;
-                        *pp = eos::pressure(*rho, rho0, c2);
-                        *irho = 1.0 / *rho;
-                        *por2 = *pp * *irho * *irho;
+                        return;
                     }
+                    // Fluid and fiber particles (SPH particles both): Eq. (9), Eq. (11).
+                    *drho = *d;
+                    *rho += dt * *d;
+                    *pp = eos::pressure(*rho, rho0, c2);
+                    *irho = 1.0 / *rho;
+                    *por2 = *pp * *irho * *irho;
                     *vx += 0.5 * dt * *ax;
                     *vy += 0.5 * dt * *ay;
                 });
@@ -475,7 +556,7 @@ impl Simulation {
                     && rho.is_finite())
                 {
                     Some(Breach::NonFinite)
-                } else if fluid && !(*rho >= dmin && *rho <= dmax) {
+                } else if !(*rho >= dmin && *rho <= dmax) {
                     Some(Breach::DensityOutOfBand { ratio: *rho / rho0 })
                 } else if fluid && !(*y >= 0.0 && *y <= height) {
                     Some(Breach::CrossedWall { y: *y })
@@ -503,6 +584,10 @@ impl Simulation {
             return Err(self.divergence(i, breach));
         }
         (self.dt, self.dt_limit) = self.dtc.next(v2.sqrt(), a2.sqrt());
+        if self.case.fluid.enabled {
+            let cur = self.forces();
+            self.impulses.add(cur, dt);
+        }
         Ok(())
     }
 
@@ -524,7 +609,7 @@ impl Simulation {
             derr = derr.max((p.rho[i] - rho0).abs() / rho0);
             n += 1;
         }
-        let (wfx, wfy) = rates::wall_force(&self.model, &self.grid, p);
+        let (wfx, wfy) = rates::wall_force(&self.model, &self.grid, p, self.case.domain.height);
         Sample {
             t: self.t,
             step: self.step,
@@ -538,6 +623,8 @@ impl Simulation {
             wall_force_y: wfy,
             fluid_mass: mass,
             fiber: (!self.fibers.is_empty()).then(|| self.fibers.tip_state(0, p)),
+            drag: (!self.fibers.is_empty() && self.case.fluid.enabled)
+                .then(|| rates::fiber_drag(&self.model, &self.grid, p)),
         }
     }
 

@@ -170,15 +170,11 @@ impl Fibers {
         }
     }
 
-    /// Accelerations of every fiber particle into `rates` (indexed by storage), with body
-    /// force `g`; the velocities in `p` are those the damping sees. Returns the largest
-    /// segment stretch |r/r⁰ − 1| and the storage index of its first particle.
-    pub fn accelerations(
-        &mut self,
-        p: &Particles,
-        g: (f64, f64),
-        rates: &mut [Rate],
-    ) -> (f64, usize) {
+    /// Adds the chain and external forces of every fiber particle to `rates` (indexed by
+    /// storage, holding the fluid force and body force already) and zeroes held particles;
+    /// the velocities in `p` are those the damping sees. Returns the largest segment stretch
+    /// |r/r⁰ − 1| and the storage index of its first particle.
+    pub fn accelerations(&mut self, p: &Particles, rates: &mut [Rate]) -> (f64, usize) {
         let mut worst = (0.0, 0);
         for c in 0..self.chains.len() {
             let (mut x, mut y) = (
@@ -193,12 +189,13 @@ impl Fibers {
                 let i = self.slot[ch.ids[k] as usize] as usize;
                 let f = [ch.fx[k] + ch.load[k][0], ch.fy[k] + ch.load[k][1]];
                 ch.force[k] = f;
+                // `rates` holds the fluid force F^D/m and the body force g already.
                 rates[i] = if ch.held[k] {
                     Rate::default()
                 } else {
                     Rate {
-                        ax: f[0] / ch.mass + g.0 - ch.damping * p.vx[i],
-                        ay: f[1] / ch.mass + g.1 - ch.damping * p.vy[i],
+                        ax: rates[i].ax + f[0] / ch.mass - ch.damping * p.vx[i],
+                        ay: rates[i].ay + f[1] / ch.mass - ch.damping * p.vy[i],
                     }
                 };
                 if k + 1 < n {

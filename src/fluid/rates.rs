@@ -71,15 +71,16 @@ fn density_pair(
     continuity::density_rate(mb, dux, duy, hx, hy, f)
 }
 
+/// The acceleration of a due to b split by term: (pressure, viscous, interparticle) [m/s²].
 #[inline(always)]
-fn pair<const COHESION: bool>(
+fn pair_parts<const COHESION: bool>(
     m: &FluidModel,
     a: &Own,
     b: &Partner,
     dx: f64,
     dy: f64,
     r2: f64,
-) -> (f64, f64) {
+) -> [[f64; 2]; 3] {
     let r = r2.sqrt();
     // One division for both 1/r and 1/(r² + 0.01h²).
     let reg = r2 + m.eta2;
@@ -89,17 +90,31 @@ fn pair<const COHESION: bool>(
     // Eq. (12): pressure and viscous terms.
     let pc = momentum::pressure_coef(b.mass, a.p_over_rho2, b.p_over_rho2, f);
     let vc = momentum::viscous_coef(b.mass, 2.0 * m.mu, a.inv_rho * b.inv_rho, r2, r * inv, f);
-    let mut ax = pc * dx + vc * (a.vx - b.visc_vx);
-    let mut ay = pc * dy + vc * (a.vy - b.visc_vy);
+    let pressure = [pc * dx, pc * dy];
+    let viscous = [vc * (a.vx - b.visc_vx), vc * (a.vy - b.visc_vy)];
     // Eq. (13): F^I_ab / m_a.
+    let mut cohesion = [0.0; 2];
     if COHESION {
         if let Some(c) = &m.cohesion {
             let cc = c.accel_coef(a.mass + b.mass, a.inv_mass, r, inv_r) * b.cohesion;
-            ax += cc * dx;
-            ay += cc * dy;
+            cohesion = [cc * dx, cc * dy];
         }
     }
-    (ax, ay)
+    [pressure, viscous, cohesion]
+}
+
+/// The acceleration of a due to b [m/s²] (Eqs. 12 and 13).
+#[inline(always)]
+fn pair<const COHESION: bool>(
+    m: &FluidModel,
+    a: &Own,
+    b: &Partner,
+    dx: f64,
+    dy: f64,
+    r2: f64,
+) -> (f64, f64) {
+    let [p, v, c] = pair_parts::<COHESION>(m, a, b, dx, dy, r2);
+    (p[0] + v[0] + c[0], p[1] + v[1] + c[1])
 }
 
 fn own(p: &Particles, a: usize) -> Own {
@@ -323,7 +338,8 @@ pub fn compute_density_rates(
         .for_each(|(a, (o, count, slots))| {
             *o = 0.0;
             *count = 0;
-            if p.kind[a] != Kind::Fluid {
+            // Fiber particles are SPH particles too (the coupling, physics.md §2.3 Proposal A).
+            if p.kind[a] == Kind::Wall {
                 return;
             }
             let own = own(p, a);
@@ -378,7 +394,7 @@ pub fn compute_rates(
         .enumerate()
         .with_min_len(256)
         .for_each(|(a, o)| {
-            if p.kind[a] != Kind::Fluid {
+            if p.kind[a] == Kind::Wall {
                 *o = Rate::default();
                 return;
             }
@@ -407,11 +423,13 @@ pub fn compute_rates(
 /// particles of m_a times their acceleration due to the walls (wall particles or mirror
 /// images); each pair term is antisymmetric, so this is the walls' share of the momentum
 /// balance.
-pub fn wall_force(m: &FluidModel, grid: &CellGrid, p: &Particles) -> (f64, f64) {
+pub fn wall_force(m: &FluidModel, grid: &CellGrid, p: &Particles, height: f64) -> (f64, f64) {
     let mut fx = 0.0;
     let mut fy = 0.0;
+    let support = m.kernel.support();
     for a in 0..p.len() {
-        if p.kind[a] != Kind::Fluid {
+        // Only particles within the support of a wall have wall partners.
+        if p.kind[a] != Kind::Fluid || (p.y[a] >= support && p.y[a] <= height - support) {
             continue;
         }
         let r = fluid_particle_rate::<true>(m, grid, p, a, Partners::WallsOnly);
@@ -419,4 +437,56 @@ pub fn wall_force(m: &FluidModel, grid: &CellGrid, p: &Particles) -> (f64, f64) 
         fy -= p.mass[a] * r.ay;
     }
     (fx, fy)
+}
+
+/// The fluid force on the fibers, F^D of Eq. (14), summed over all fiber particles [N per m
+/// of depth]: m_a times the acceleration of each fiber particle a due to its fluid neighbours,
+/// by term.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Drag {
+    pub x: f64,
+    pub y: f64,
+    /// The pressure part of Eq. (12).
+    pub pressure_x: f64,
+    /// The viscous part of Eq. (12).
+    pub viscous_x: f64,
+    /// The interparticle force Eq. (13).
+    pub cohesion_x: f64,
+}
+
+impl Drag {
+    /// a·self + b·other, term by term.
+    pub fn combine(&self, a: f64, other: &Drag, b: f64) -> Drag {
+        Drag {
+            x: a * self.x + b * other.x,
+            y: a * self.y + b * other.y,
+            pressure_x: a * self.pressure_x + b * other.pressure_x,
+            viscous_x: a * self.viscous_x + b * other.viscous_x,
+            cohesion_x: a * self.cohesion_x + b * other.cohesion_x,
+        }
+    }
+}
+
+/// [`Drag`] of the fluid on every fiber particle (serial; for diagnostics).
+pub fn fiber_drag(m: &FluidModel, grid: &CellGrid, p: &Particles) -> Drag {
+    let mut d = Drag::default();
+    for a in 0..p.len() {
+        if p.kind[a] != Kind::Fiber {
+            continue;
+        }
+        let own = own(p, a);
+        grid.for_each_neighbor(a, &p.x, &p.y, |b, dx, dy, r2| {
+            if p.kind[b] != Kind::Fluid {
+                return;
+            }
+            let [pr, vi, co] = pair_parts::<true>(m, &own, &real_partner(p, b), dx, dy, r2);
+            let ma = own.mass;
+            d.x += ma * (pr[0] + vi[0] + co[0]);
+            d.y += ma * (pr[1] + vi[1] + co[1]);
+            d.pressure_x += ma * pr[0];
+            d.viscous_x += ma * vi[0];
+            d.cohesion_x += ma * co[0];
+        });
+    }
+    d
 }

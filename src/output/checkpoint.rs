@@ -25,6 +25,8 @@ pub struct SimState {
     pub step: u64,
     pub dt: f64,
     pub dt_limit: DtLimit,
+    /// Force integrals since the last sample.
+    pub impulses: crate::sim::Impulses,
 }
 
 /// The state of the run loop and its writers.
@@ -186,6 +188,7 @@ mod tests {
                 step: 3,
                 dt: 1e-6,
                 dt_limit: DtLimit::Acoustic,
+                impulses: Default::default(),
             },
             run: RunnerState {
                 next_sample: 0.6,

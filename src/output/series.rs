@@ -1,10 +1,13 @@
 //! `series.csv` (one row per sample; header cells `name [unit]`) and `profile.csv`.
 //!
-//! Columns that do not apply to a case (the fiber's drag until the coupling exists, its end
-//! points and profile length when there is no fiber) are written empty; the fiber columns
-//! describe the first fiber. `momentum_residual` checks the x-momentum balance of the fluid
-//! between consecutive samples: M·(ḡ − Δu_mean/Δt) − drag_x − wall_force_x, with ḡ and the forces
-//! averaged over the two samples (trapezoidal rule); it is empty in the first row.
+//! Columns that do not apply to a case (the fiber columns when there is no fiber, the drag in
+//! vacuum) are written empty; `drag_*` is the fluid force on all fibers, `profile_length` and
+//! `end*` describe the first fiber. `momentum_residual` checks the x-momentum balance of the fluid
+//! between consecutive samples: M·(ḡ − Δu_mean/Δt) − drag_x − wall_force_x, with ḡ the
+//! trapezoidal mean of g; it is empty in the first row. The force columns (`wall_force_*`,
+//! `drag_*`) are means over the interval since the previous row, integrated over every step
+//! (instantaneous in the first row), so that forces fluctuating faster than the sample
+//! interval are not aliased.
 
 use crate::sim::{ProfileBin, Sample};
 use std::fs::File;
@@ -35,7 +38,7 @@ pub const SERIES_COLUMNS: &[&str] = &[
     "momentum_residual [N/m]",
 ];
 
-/// The momentum residual between two samples [N per m] (no fiber: drag = 0).
+/// The momentum residual between two samples [N per m] (drag = 0 without fibers).
 pub fn momentum_residual(prev: &Sample, cur: &Sample) -> Option<f64> {
     let dt = cur.t - prev.t;
     if dt <= 0.0 {
@@ -43,8 +46,9 @@ pub fn momentum_residual(prev: &Sample, cur: &Sample) -> Option<f64> {
     }
     let m = 0.5 * (prev.fluid_mass + cur.fluid_mass);
     let g = 0.5 * (prev.g_x + cur.g_x);
-    let wall = 0.5 * (prev.wall_force_x + cur.wall_force_x);
-    Some(m * (g - (cur.u_mean - prev.u_mean) / dt) - wall)
+    // The force columns of a row are means over the interval ending there.
+    let drag = cur.drag.map_or(0.0, |d| d.x);
+    Some(m * (g - (cur.u_mean - prev.u_mean) / dt) - drag - cur.wall_force_x)
 }
 
 /// Keeps the first `lines` lines of `path` (header and rows, dropping a partial last line),
@@ -120,8 +124,10 @@ impl SeriesWriter {
             .and_then(|p| momentum_residual(p, s))
             .map(g)
             .unwrap_or_default();
-        let e = String::new;
         let f = s.fiber;
+        let drag = |v: fn(&crate::fluid::rates::Drag) -> f64| {
+            s.drag.as_ref().map(v).map(g).unwrap_or_default()
+        };
         let fib = |v: fn(&crate::fiber::chains::TipState) -> f64| {
             f.as_ref().map(v).map(g).unwrap_or_default()
         };
@@ -136,10 +142,10 @@ impl SeriesWriter {
             g(s.density_error_max),
             g(s.wall_force_x),
             g(s.wall_force_y),
-            e(),
-            e(),
-            e(),
-            e(),
+            drag(|d| d.x),
+            drag(|d| d.y),
+            drag(|d| d.pressure_x),
+            drag(|d| d.viscous_x),
             fib(|f| f.profile_length),
             fib(|f| f.end1[0]),
             fib(|f| f.end1[1]),
