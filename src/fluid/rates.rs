@@ -205,12 +205,15 @@ fn scan_partners(
     partners: Partners,
     mut f: impl FnMut(u32, f64, f64, f64),
 ) {
-    grid.for_each_neighbor(a, &p.x, &p.y, |b, dx, dy, r2| {
-        if partners == Partners::WallsOnly && p.kind[b] != Kind::Wall {
-            return;
-        }
-        f(b as u32, dx, dy, r2);
-    });
+    // With mirror walls there are no wall particles: the walls are the images alone.
+    if !(partners == Partners::WallsOnly && m.mirror.is_some()) {
+        grid.for_each_neighbor(a, &p.x, &p.y, |b, dx, dy, r2| {
+            if partners == Partners::WallsOnly && p.kind[b] != Kind::Wall {
+                return;
+            }
+            f(b as u32, dx, dy, r2);
+        });
+    }
     if let Some(w) = &m.mirror {
         let (xa, ya) = (p.x[a], p.y[a]);
         let support = m.kernel.support();
