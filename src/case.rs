@@ -287,6 +287,13 @@ pub struct Load {
     /// Default [0, 0].
     #[serde(default)]
     pub uniform: [f64; 2],
+    /// Index of a particle (in chain order; negative counts from the end, -1 = last) that
+    /// carries `point_force`. Default: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point_index: Option<i64>,
+    /// Force on particle `point_index` of every fiber [N per m of depth]. Default [0, 0].
+    #[serde(default)]
+    pub point_force: [f64; 2],
 }
 
 /// Channel geometry and resolution.
@@ -960,6 +967,28 @@ impl Case {
             ));
         }
         c.within("load.alpha", self.load.alpha, 0.0, 1000.0, false)?;
+        if self.load.point_force.iter().any(|v| !v.is_finite()) {
+            return Err(c.fail(
+                "load.point_force",
+                format!("{:?}", self.load.point_force),
+                "must be finite",
+            ));
+        }
+        if let Some(k) = self.load.point_index {
+            for (i, fc) in self.fiber.iter().enumerate() {
+                let n = fc.particle_count(d.dx) as i64;
+                if !(-n..n).contains(&k) {
+                    return Err(c.fail(
+                        "load.point_index",
+                        k,
+                        format!(
+                            "fiber {i} has {n} particles: allowed range [-{n}, {}]",
+                            n - 1
+                        ),
+                    ));
+                }
+            }
+        }
         if self.load.uniform.iter().any(|v| !v.is_finite()) {
             return Err(c.fail(
                 "load.uniform",

@@ -301,14 +301,28 @@ fn report(result: Result<run::RunReport, Error>, out_dir: &Path) -> Result<i32> 
     match result {
         Ok(r) => {
             tracing::info!(
-                "finished: t = {:.5} s, {} steps in {:.1} s ({:.3e} particle updates/s); u_mean = {:.5e} m/s; outputs in {}",
-                r.t,
+                "finished: {} steps in {:.1} s ({:.3e} particle updates/s)",
                 r.steps,
                 r.wall_s,
-                r.particle_updates_per_s,
-                r.last.u_mean,
-                r.out_dir.display()
+                r.particle_updates_per_s
             );
+            // The short summary on stdout.
+            let s = &r.last;
+            println!("finished at t = {:.5} s after {} steps", r.t, r.steps);
+            println!("  u_mean          {:.5e} m/s", s.u_mean);
+            if let Some(d) = &s.drag {
+                println!(
+                    "  drag_x          {:.5e} N/m (pressure {:.5e}, viscous {:.5e}; mean over the last sample interval)",
+                    d.x, d.pressure_x, d.viscous_x
+                );
+            }
+            if let Some(f) = &s.fiber {
+                println!(
+                    "  fiber ends      ({:.5e}, {:.5e}) m and ({:.5e}, {:.5e}) m; profile length {:.5e} m",
+                    f.end1[0], f.end1[1], f.end2[0], f.end2[1], f.profile_length
+                );
+            }
+            println!("  outputs         {}", r.out_dir.display());
             Ok(0)
         }
         Err(e @ Error::Interrupted { .. }) => {

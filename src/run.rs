@@ -185,8 +185,8 @@ fn runner_state(w: &Writers, c: &Clock) -> RunnerState {
         next_vtk: c.next_vtk,
         next_checkpoint: c.next_checkpoint,
         series_rows: w.series.rows(),
-        profile_rows: w.profile.as_ref().map_or(0, |p| p.0.rows),
-        fiber_rows: w.fiber.as_ref().map_or(0, |f| f.0.rows),
+        profile_rows: w.profile.as_ref().map_or(0, |p| p.0.rows()),
+        fiber_rows: w.fiber.as_ref().map_or(0, |f| f.0.rows()),
         fluid_vtk: w.fluid_vtk.entries().to_vec(),
         fiber_vtk: w
             .fiber

@@ -266,3 +266,28 @@ fn cantilever_case_uniform_load() {
         0.02,
     );
 }
+
+/// A point load on a chosen particle: the tip load given as `load.point_*` is the same
+/// cantilever as `load.alpha` (α = 1: P = EI/L²).
+#[test]
+fn point_load_on_a_chosen_particle() {
+    let p = 2.8e-3 / 0.0405f64.powi(2);
+    let f = format!("load.point_force=[0.0, {}]", -p);
+    let s = run_summary(
+        &builtin("cantilever", &["load.alpha=0.0", "load.point_index=-1", &f]),
+        "point",
+    );
+    let (ve, _, _) = elastica(1.0);
+    assert_close(
+        "v/L",
+        s["tip_deflection_over_length"].as_f64().unwrap(),
+        ve,
+        0.02,
+    );
+    // A load on the clamped particle 1 moves nothing.
+    let s = run_summary(
+        &builtin("cantilever", &["load.alpha=0.0", "load.point_index=1", &f]),
+        "point1",
+    );
+    assert!(s["tip_deflection_over_length"].as_f64().unwrap().abs() < 1e-12);
+}

@@ -93,6 +93,13 @@ impl Fibers {
             let ds = layout.spacing;
             let normal = [layout.axis[1], -layout.axis[0]];
             let tip = case.load.alpha * fc.ei / (layout.free_length * layout.free_length);
+            let point = case.load.point_index.map(|k| {
+                if k < 0 {
+                    (n as i64 + k) as usize
+                } else {
+                    k as usize
+                }
+            });
             let load = (0..n)
                 .map(|k| {
                     let share = if k == 0 || k == n - 1 { 0.5 * ds } else { ds };
@@ -100,6 +107,10 @@ impl Fibers {
                     if k == n - 1 {
                         f[0] += tip * normal[0];
                         f[1] += tip * normal[1];
+                    }
+                    if point == Some(k) {
+                        f[0] += case.load.point_force[0];
+                        f[1] += case.load.point_force[1];
                     }
                     f
                 })

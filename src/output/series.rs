@@ -161,28 +161,52 @@ impl SeriesWriter {
     }
 }
 
-/// Appends binned profiles to `profile.csv`: `t [s]`, `y [m]`, `u_x [m/s]`, `count [-]`.
-pub struct ProfileWriter {
+/// An append-only CSV file of whole rows, flushed per write, that counts its rows.
+struct RowFile {
     out: BufWriter<File>,
-    /// Rows written (without the header).
-    pub rows: u64,
+    rows: u64,
 }
 
-impl ProfileWriter {
-    /// Creates `path` with its header.
-    pub fn create(path: &Path) -> std::io::Result<Self> {
+impl RowFile {
+    fn create(path: &Path, header: &str) -> std::io::Result<Self> {
         let mut out = BufWriter::new(File::create(path)?);
-        writeln!(out, "t [s],y [m],u_x [m/s],count [-]")?;
+        writeln!(out, "{header}")?;
         out.flush()?;
         Ok(Self { out, rows: 0 })
     }
 
-    /// Continues `path` after its first `rows` rows.
-    pub fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
+    fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
         Ok(Self {
             out: BufWriter::new(reopen_truncated(path, rows + 1)?),
             rows,
         })
+    }
+
+    /// Appends `text` (`rows` whole lines) in one write and flushes.
+    fn append(&mut self, text: &str, rows: u64) -> std::io::Result<()> {
+        self.out.write_all(text.as_bytes())?;
+        self.rows += rows;
+        self.out.flush()
+    }
+}
+
+/// Appends binned profiles to `profile.csv`: `t [s]`, `y [m]`, `u_x [m/s]`, `count [-]`.
+pub struct ProfileWriter(RowFile);
+
+impl ProfileWriter {
+    /// Creates `path` with its header.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        RowFile::create(path, "t [s],y [m],u_x [m/s],count [-]").map(Self)
+    }
+
+    /// Continues `path` after its first `rows` rows.
+    pub fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
+        RowFile::resume(path, rows).map(Self)
+    }
+
+    /// Rows written (without the header).
+    pub fn rows(&self) -> u64 {
+        self.0.rows
     }
 
     /// Writes the profile at time `t` and flushes.
@@ -191,38 +215,32 @@ impl ProfileWriter {
         for b in bins {
             buf.push_str(&format!("{t:.9e},{:.9e},{:.9e},{}\n", b.y, b.u_x, b.count));
         }
-        self.rows += bins.len() as u64;
-        self.out.write_all(buf.as_bytes())?;
-        self.out.flush()
+        self.0.append(&buf, bins.len() as u64)
     }
 }
 
 /// Appends fiber particle states to `fiber.csv`: `t [s]`, `fiber [-]`, `index [-]`, `x [m]`,
 /// `y [m]`, `vx [m/s]`, `vy [m/s]`, `fx [N/m]`, `fy [N/m]` (tension + bending + external).
-pub struct FiberWriter {
-    out: BufWriter<File>,
-    /// Rows written (without the header).
-    pub rows: u64,
-}
+pub struct FiberWriter(RowFile);
 
 impl FiberWriter {
     /// Creates `path` with its header.
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        let mut out = BufWriter::new(File::create(path)?);
-        writeln!(
-            out,
-            "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],fx [N/m],fy [N/m]"
-        )?;
-        out.flush()?;
-        Ok(Self { out, rows: 0 })
+        RowFile::create(
+            path,
+            "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],fx [N/m],fy [N/m]",
+        )
+        .map(Self)
     }
 
     /// Continues `path` after its first `rows` rows.
     pub fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
-        Ok(Self {
-            out: BufWriter::new(reopen_truncated(path, rows + 1)?),
-            rows,
-        })
+        RowFile::resume(path, rows).map(Self)
+    }
+
+    /// Rows written (without the header).
+    pub fn rows(&self) -> u64 {
+        self.0.rows
     }
 
     /// Writes every fiber particle at time `t` and flushes.
@@ -233,27 +251,23 @@ impl FiberWriter {
         p: &crate::particles::Particles,
     ) -> std::io::Result<()> {
         let mut buf = String::new();
+        let mut rows = 0;
         for (c, ch) in fibers.chains.iter().enumerate() {
             let (x, y) = fibers.positions(c, p);
             for k in 0..x.len() {
                 let i = fibers.index(c, k);
                 buf.push_str(&format!(
                     "{t:.9e},{c},{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-                    x[k].rem_euclid(p_len(fibers)),
+                    x[k].rem_euclid(fibers.period()),
                     y[k],
                     p.vx[i],
                     p.vy[i],
                     ch.force[k][0],
                     ch.force[k][1]
                 ));
-                self.rows += 1;
+                rows += 1;
             }
         }
-        self.out.write_all(buf.as_bytes())?;
-        self.out.flush()
+        self.0.append(&buf, rows)
     }
-}
-
-fn p_len(f: &crate::fiber::chains::Fibers) -> f64 {
-    f.period()
 }
