@@ -115,27 +115,27 @@ fn resume_refuses_a_changed_case() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Starts `fibersph run` on a 0.1 m × 0.04 m channel at dx = 2 mm into `dir`, with more
+/// `--set` overrides.
+fn spawn_small_channel(dir: &Path, threads: usize, set: &[&str]) -> std::process::Child {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"));
+    cmd.args(["run", "channel", "--threads", &threads.to_string(), "--out"])
+        .arg(dir);
+    for s in ["domain.length=0.1", "domain.height=0.04", "domain.dx=2e-3"]
+        .iter()
+        .chain(set)
+    {
+        cmd.args(["--set", s]);
+    }
+    cmd.stderr(std::process::Stdio::null()).spawn().unwrap()
+}
+
 /// Ctrl-C (SIGINT) on the command line: exit code 130, a checkpoint, `run.json` says
 /// `interrupted`; `fibersph resume` then finishes the run.
 #[test]
 fn sigint_checkpoints_and_resume_finishes() {
     let dir = tmpdir("sigint");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .args(["run", "channel", "--threads", "1", "--out"])
-        .arg(&dir)
-        .args([
-            "--set",
-            "domain.length=0.1",
-            "--set",
-            "domain.height=0.04",
-            "--set",
-            "domain.dx=2e-3",
-            "--set",
-            "time.t_end=0.3",
-        ])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_small_channel(&dir, 1, &["time.t_end=0.3"]);
     // Wait for the run to be under way (a few series rows written).
     let start = std::time::Instant::now();
     loop {
@@ -200,26 +200,15 @@ fn kill_9_leaves_valid_files() {
         seed ^= seed << 17;
         let wait_ms = 150 + seed % 900;
         let dir = tmpdir(&format!("kill{attempt}"));
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
-            .args(["run", "channel", "--threads", "2", "--out"])
-            .arg(&dir)
-            .args([
-                "--set",
-                "domain.length=0.1",
-                "--set",
-                "domain.height=0.04",
-                "--set",
-                "domain.dx=2e-3",
-                "--set",
+        let mut child = spawn_small_channel(
+            &dir,
+            2,
+            &[
                 "time.t_end=0.05",
-                "--set",
                 "output.checkpoint_every=2e-3",
-                "--set",
                 "output.vtk_every=2e-3",
-            ])
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
+            ],
+        );
         std::thread::sleep(std::time::Duration::from_millis(wait_ms));
         let _ = child.kill(); // SIGKILL
         let _ = child.wait();
