@@ -24,8 +24,8 @@
 //! and the ghost velocity 2u_w − ũ_w, ũ_w = Σ_f u_f W_wf / Σ_f W_wf, for the viscous term; the
 //! continuity equation uses the actual wall velocity (zero). With the paper's h = dx this wall
 //! is corrugated for a fluid row sliding over it: its density, and so its pressure, oscillates
-//! with the wall lattice, and the `demo` case diverges at t ≈ 0.09 s (see the README); it is
-//! kept for comparison.
+//! with the wall lattice, and the wall force and the near-wall velocities of the channel at
+//! dx = 2 mm swing far beyond the laminar values (see the README); it is kept for comparison.
 
 use crate::fluid::{eos, FluidModel};
 use crate::neighbors::CellGrid;
