@@ -1023,7 +1023,8 @@ impl Case {
                     format!("gives {n} particles at dx = {}; at most 100000", d.dx),
                 ));
             }
-            let free = fc.layout(d.dx).free_length;
+            let layout = fc.layout(d.dx);
+            let free = layout.free_length;
             if !fc.initial_deflection.is_finite() || fc.initial_deflection.abs() > 0.1 * free {
                 return Err(c.fail(
                     &key("initial_deflection"),
@@ -1037,7 +1038,6 @@ impl Case {
             if !fc.center.iter().all(|v| v.is_finite()) {
                 return Err(c.fail(&key("center"), format!("{:?}", fc.center), "must be finite"));
             }
-            let layout = fc.layout(d.dx);
             if (layout.spacing / d.dx - 1.0).abs() > 0.05 {
                 return Err(c.fail(
                     &key("count"),

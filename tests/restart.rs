@@ -130,6 +130,20 @@ fn spawn_small_channel(dir: &Path, threads: usize, set: &[&str]) -> std::process
     cmd.stderr(std::process::Stdio::null()).spawn().unwrap()
 }
 
+/// `fibersph resume DIR` must succeed.
+fn resume_cli(dir: &Path, what: &str) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .arg("resume")
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Ctrl-C (SIGINT) on the command line: exit code 130, a checkpoint, `run.json` says
 /// `interrupted`; `fibersph resume` then finishes the run.
 #[test]
@@ -158,16 +172,7 @@ fn sigint_checkpoints_and_resume_finishes() {
     let info: serde_json::Value = serde_json::from_slice(&read(&dir, "run.json")).unwrap();
     assert_eq!(info["status"], "interrupted");
     assert!(dir.join("checkpoint/state.ckpt").is_file());
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .arg("resume")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    resume_cli(&dir, "after SIGINT");
     let info: serde_json::Value = serde_json::from_slice(&read(&dir, "run.json")).unwrap();
     assert_eq!(info["status"], "finished");
     // No duplicate or missing rows: the sample times increase by sample_every.
@@ -243,16 +248,7 @@ fn kill_9_leaves_valid_files() {
         }
         if dir.join("checkpoint/state.ckpt").exists() {
             fibersph::output::checkpoint::read_latest(&dir).unwrap();
-            let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
-                .arg("resume")
-                .arg(&dir)
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "attempt {attempt}: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
+            resume_cli(&dir, &format!("attempt {attempt}"));
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
