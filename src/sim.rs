@@ -9,13 +9,19 @@ use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::DtControl;
+use crate::neighbors::pairs::{ImageWalls, PairBands};
 use crate::neighbors::CellGrid;
 use crate::output::checkpoint::SimState;
 use crate::particles::{Kind, Particles, PermuteScratch};
 use rayon::prelude::*;
 
-/// Cells per kernel support in the neighbor grid (cells are h wide for the paper's h = dx).
+/// Cells per pair-list radius in the neighbor grid (cells are half the radius tall, so that
+/// the bands of [`crate::neighbors::pairs`], two cell rows, are one radius tall).
 const CELL_REACH: usize = 2;
+
+/// The skin of the pair list over h: pairs are listed within 2h + skin and the list is rebuilt
+/// when a particle has moved skin/2 (see [`crate::neighbors::pairs`]).
+pub const SKIN_OVER_H: f64 = 0.2;
 
 /// Largest fiber segment stretch |r/r⁰ − 1| before the run stops.
 const MAX_STRETCH: f64 = 0.05;
@@ -54,13 +60,7 @@ pub fn profile_bin(y: f64, height: f64, bins: usize) -> usize {
     ((y / height * bins as f64).floor().max(0.0) as usize).min(bins - 1)
 }
 
-/// The forces whose time averages `series.csv` reports: the fluid force on the fibers and on
-/// the walls [N per m of depth].
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Forces {
-    pub drag: rates::Drag,
-    pub wall: [f64; 2],
-}
+pub use rates::Forces;
 
 /// Time integrals of [`Forces`] since the last sample (trapezoidal rule over the steps), so
 /// that the rows of `series.csv` carry interval means, free of the aliasing of forces that
@@ -128,7 +128,10 @@ pub struct Simulation {
     wall_buf: Vec<walls::WallState>,
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
-    pairs: rates::PairList,
+    pairs: PairBands,
+    band_forces: Vec<Forces>,
+    /// The fluid forces on fibers and walls from the last force evaluation.
+    forces_now: Forces,
     fibers: Fibers,
     porous: Option<PorousLayer>,
     impulses: Impulses,
@@ -202,11 +205,12 @@ impl Simulation {
             });
         }
         let band = case.walls.rows as f64 * case.domain.dx;
+        let pairs = PairBands::new(support, SKIN_OVER_H * h);
         let grid = CellGrid::new(
             case.domain.length,
             -band,
             case.domain.height + band,
-            support,
+            pairs.cutoff(),
             CELL_REACH,
         );
         let dtc = DtControl::new(case);
@@ -220,7 +224,9 @@ impl Simulation {
             wall_buf: Vec::new(),
             rates: Vec::new(),
             density_rates: Vec::new(),
-            pairs: rates::PairList::with_stride(rates::PairList::stride_for(case.domain.h_over_dx)),
+            pairs,
+            band_forces: Vec::new(),
+            forces_now: Forces::default(),
             fibers,
             porous: case.porous.enabled.then(|| {
                 PorousLayer::new(
@@ -238,20 +244,24 @@ impl Simulation {
             dt: 0.0,
             dt_limit: DtLimit::Fixed,
         };
-        sim.sort().expect("initial particles lie inside the domain");
+        sim.rebuild().expect("initial particles lie inside the domain");
         let p = &mut sim.particles;
         for i in 0..p.len() {
             p.p[i] = eos::pressure(p.rho[i], sim.model.rho0, sim.model.c2);
             p.refresh_derived(i);
         }
-        rates::compute_density_rates(
-            &sim.model,
-            &sim.grid,
-            &sim.particles,
-            0.0,
-            &mut sim.density_rates,
-            &mut sim.pairs,
-        );
+        if case.fluid.enabled {
+            rates::compute_density_rates(
+                &sim.model,
+                &sim.pairs,
+                &sim.particles,
+                case.domain.length,
+                0.0,
+                &mut sim.density_rates,
+            );
+        } else {
+            sim.density_rates.resize(sim.particles.len(), 0.0);
+        }
         let g = sim.body_force(0.0);
         sim.evaluate(g)
             .expect("an unstretched fiber at rest is within the stretch guard");
@@ -273,23 +283,7 @@ impl Simulation {
 
     /// The fluid force on the fibers and on the walls now (zero without fluid).
     fn forces(&self) -> Forces {
-        if !self.case.fluid.enabled {
-            return Forces::default();
-        }
-        let (wx, wy) = rates::wall_force(
-            &self.model,
-            &self.grid,
-            &self.particles,
-            self.case.domain.height,
-        );
-        Forces {
-            drag: if self.fibers.is_empty() {
-                rates::Drag::default()
-            } else {
-                rates::fiber_drag(&self.model, &self.grid, &self.particles)
-            },
-            wall: [wx, wy],
-        }
+        self.forces_now
     }
 
     /// The mean fluid forces on fibers and walls since the last call (None right after the
@@ -307,6 +301,10 @@ impl Simulation {
             dt: self.dt,
             dt_limit: self.dt_limit,
             impulses: self.impulses,
+            pair_origin: {
+                let (x, y) = self.pairs.origin();
+                (x.to_vec(), y.to_vec())
+            },
         }
     }
 
@@ -320,11 +318,21 @@ impl Simulation {
         sim.dt = state.dt;
         sim.dt_limit = state.dt_limit;
         sim.impulses = state.impulses;
+        sim.forces_now = state.impulses.last;
         if case.fluid.enabled {
-            // The saved order is already sorted by cell: this permutation is the identity
-            // and only rebuilds the grid for the restored positions.
-            sim.sort()
+            // The saved order was sorted by cell on the saved list origin: sorting again on
+            // it is the identity, and the list built from it is the one the run had.
+            let (x0, y0) = state.pair_origin;
+            let perm = sim
+                .grid
+                .sort(&x0, &y0)
                 .expect("a checkpointed state lies inside the domain");
+            assert!(
+                perm.iter().enumerate().all(|(i, &j)| j as usize == i),
+                "checkpointed particles are not in the order of their pair list"
+            );
+            let walls = sim.image_walls();
+            sim.pairs.build(&sim.grid, &sim.particles, &x0, &y0, walls);
         }
         sim.fibers.update_slots(&sim.particles.id);
         sim
@@ -367,15 +375,31 @@ impl Simulation {
         (self.case.body_force.g_x.at(t), self.case.body_force.g_y)
     }
 
-    fn sort(&mut self) -> Result<(), Divergence> {
+    fn image_walls(&self) -> Option<ImageWalls> {
+        self.model.mirror.map(|w| ImageWalls { height: w.height })
+    }
+
+    /// Sorts the particles by cell and lists the pairs anew (without fluid there are no
+    /// pairs).
+    fn rebuild(&mut self) -> Result<(), Divergence> {
         match self.grid.sort(&self.particles.x, &self.particles.y) {
             Ok(perm) => {
                 self.particles.permute(perm, &mut self.scratch);
                 self.fibers.update_slots(&self.particles.id);
-                Ok(())
             }
-            Err(e) => Err(self.divergence(e.index, Breach::LeftDomain { y: e.y })),
+            Err(e) => return Err(self.divergence(e.index, Breach::LeftDomain { y: e.y })),
         }
+        if self.case.fluid.enabled {
+            let walls = self.image_walls();
+            let p = &self.particles;
+            self.pairs.build(&self.grid, p, &p.x, &p.y, walls);
+        }
+        Ok(())
+    }
+
+    /// Number of pair-list builds so far (a diagnostic).
+    pub fn pair_list_builds(&self) -> u64 {
+        self.pairs.builds()
     }
 
     fn divergence(&self, i: usize, breach: Breach) -> Divergence {
@@ -408,14 +432,14 @@ impl Simulation {
             p.visc_vy.copy_from_slice(&p.vy);
         }
         if self.case.fluid.enabled {
-            rates::compute_rates(
+            self.forces_now = rates::compute_rates(
                 &self.model,
-                &self.grid,
-                &self.particles,
                 &self.pairs,
+                &self.particles,
                 self.case.domain.length,
                 g,
                 &mut self.rates,
+                &mut self.band_forces,
             );
         } else {
             self.rates.clear();
@@ -460,19 +484,19 @@ impl Simulation {
         self.step += 1;
         // Without fluid there are no pair interactions: no neighbor search, no density.
         let fluid = self.case.fluid.enabled;
-        if fluid {
-            self.sort()?;
+        if fluid && self.pairs.needs_rebuild(&self.particles, length) {
+            self.rebuild()?;
         }
         // 2. Density to ρ^{n+1} with v^{n+1/2} at mid-step positions (Eq. 9); then predict
         //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
         if fluid {
             rates::compute_density_rates(
                 &self.model,
-                &self.grid,
+                &self.pairs,
                 &self.particles,
+                length,
                 0.5 * dt,
                 &mut self.density_rates,
-                &mut self.pairs,
             );
         } else {
             self.density_rates.resize(self.particles.len(), 0.0);
@@ -609,7 +633,7 @@ impl Simulation {
             derr = derr.max((p.rho[i] - rho0).abs() / rho0);
             n += 1;
         }
-        let (wfx, wfy) = rates::wall_force(&self.model, &self.grid, p, self.case.domain.height);
+        let [wfx, wfy] = self.forces_now.wall;
         Sample {
             t: self.t,
             step: self.step,
@@ -624,7 +648,7 @@ impl Simulation {
             fluid_mass: mass,
             fiber: (!self.fibers.is_empty()).then(|| self.fibers.tip_state(0, p)),
             drag: (!self.fibers.is_empty() && self.case.fluid.enabled)
-                .then(|| rates::fiber_drag(&self.model, &self.grid, p)),
+                .then_some(self.forces_now.drag),
         }
     }
 

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 14] = b"FIBERSPH-CKPT\n";
 /// Version of the checkpoint layout; a reader refuses other versions.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The state of a simulation between two steps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,6 +27,9 @@ pub struct SimState {
     pub dt_limit: DtLimit,
     /// Force integrals since the last sample.
     pub impulses: crate::sim::Impulses,
+    /// The positions the pair list was built on (storage order) [m]: resuming rebuilds the
+    /// same list, so the resumed run is bit-identical.
+    pub pair_origin: (Vec<f64>, Vec<f64>),
 }
 
 /// The state of the run loop and its writers.
@@ -189,6 +192,7 @@ mod tests {
                 dt: 1e-6,
                 dt_limit: DtLimit::Acoustic,
                 impulses: Default::default(),
+                pair_origin: Default::default(),
             },
             run: RunnerState {
                 next_sample: 0.6,
@@ -224,10 +228,10 @@ mod tests {
             Err(CheckpointError::Damaged(_))
         ));
         let mut v2 = b.clone();
-        v2[14] = 2;
+        v2[14] = 3;
         assert!(matches!(
             decode(&v2, Path::new("x")),
-            Err(CheckpointError::Version { found: 2, .. })
+            Err(CheckpointError::Version { found: 3, .. })
         ));
     }
 

@@ -7,8 +7,13 @@
 //! both sides (gather): every particle sums over its own neighbors in a fixed order, which needs
 //! no atomics and gives results independent of the thread count.
 //!
+//! The grid serves queries; the pair loops of the fluid run over the half pair list of
+//! [`pairs`], built from the grid every few steps (a Verlet list with a skin).
+//!
 //! Periodicity (physics.md §2.5): x is wrapped into [0, L_x); a candidate found through the seam
 //! gets its x shifted by ±L_x, which is the minimum image since L_x ≥ 2·support is enforced.
+
+pub mod pairs;
 
 /// A candidate range of particle indices whose x must be shifted by `shift` [m].
 #[derive(Debug, Clone, Copy)]
@@ -85,6 +90,12 @@ impl CellGrid {
     /// The square of the interaction radius [m²].
     pub fn support2(&self) -> f64 {
         self.support2
+    }
+
+    /// The first particle index (in the sorted order of the last [`CellGrid::sort`]) of cell
+    /// row `row` (`row` = number of rows gives the end of the last row).
+    pub fn row_start(&self, row: usize) -> usize {
+        self.cell_start[row.min(self.ncy) * self.ncx] as usize
     }
 
     #[inline]
