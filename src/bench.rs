@@ -4,6 +4,10 @@
 //!
 //! A particle update is one fluid particle advanced by one step (the count PySPH's peer
 //! benchmark uses), so updates/s = 36,000 × steps / wall time.
+//!
+//! Any other case can be measured the same way (`fibersph bench --case paper-flex-8.0`): the
+//! fiber and the porous layer are then on; the outputs of a run are not (see `run.json` of a
+//! real run for its sustained rate, outputs included).
 
 use crate::case::{self, Case, CaseError};
 use crate::sim::Simulation;
@@ -38,11 +42,57 @@ pub struct BenchResult {
     pub wall_s: f64,
     /// Fluid particle updates per second.
     pub updates_per_s: f64,
+    /// Wall time per phase of the timed steps, per step [s].
+    pub phase_per_step_s: crate::sim::PhaseTimes,
+    /// Pair-list builds during the timed steps.
+    pub pair_list_builds: u64,
+    /// Listed pairs per particle at the end [-].
+    pub pairs_per_particle: f64,
+    /// Peak resident memory of the process so far [bytes] (Linux).
+    pub peak_memory_bytes: Option<u64>,
 }
 
-/// Runs `steps` steps of `case` (after `warmup` untimed steps) on a pool of `threads` threads.
+/// Where a measurement starts: a case at rest, or the last checkpoint of a run.
+#[derive(Debug, Clone)]
+pub enum Start {
+    /// The case's initial state (fluid at rest).
+    Rest(Case),
+    /// The checkpoint of run directory `dir` (its case.toml and latest checkpoint): a
+    /// developed flow, with the pair-list rebuild rate and wake of a real run.
+    Checkpoint(Case, crate::output::checkpoint::SimState),
+}
+
+impl Start {
+    /// The state of the run in `dir`.
+    pub fn from_run(dir: &std::path::Path) -> Result<Self, String> {
+        let spec = dir.join("case.toml");
+        let case = case::load(&spec.to_string_lossy(), &[])
+            .map_err(|e| e.to_string())?
+            .case;
+        let (ck, _, _) =
+            crate::output::checkpoint::read_latest(dir).map_err(|e| e.to_string())?;
+        Ok(Start::Checkpoint(case, ck.sim))
+    }
+
+    /// The case measured.
+    pub fn case(&self) -> &Case {
+        match self {
+            Start::Rest(c) | Start::Checkpoint(c, _) => c,
+        }
+    }
+
+    fn simulation(&self) -> Simulation {
+        match self {
+            Start::Rest(c) => Simulation::new(c),
+            Start::Checkpoint(c, s) => Simulation::restore(c, s.clone()),
+        }
+    }
+}
+
+/// Runs `steps` steps from `start` (after `warmup` untimed steps) on a pool of `threads`
+/// threads.
 pub fn measure(
-    case: &Case,
+    start: &Start,
     steps: u64,
     warmup: u64,
     threads: usize,
@@ -52,16 +102,25 @@ pub fn measure(
         .build()
         .map_err(|e| e.to_string())?;
     pool.install(|| {
-        let mut sim = Simulation::new(case);
+        let mut sim = start.simulation();
         for _ in 0..warmup {
             sim.step().map_err(|e| e.to_string())?;
         }
+        let (times0, builds0) = (sim.phase_times(), sim.pair_list_builds());
         let t0 = Instant::now();
         for _ in 0..steps {
             sim.step().map_err(|e| e.to_string())?;
         }
         let wall_s = t0.elapsed().as_secs_f64();
         let n_fluid = sim.particles.count(crate::particles::Kind::Fluid);
+        let (t1, per) = (sim.phase_times(), 1.0 / steps.max(1) as f64);
+        let phase_per_step_s = crate::sim::PhaseTimes {
+            neighbors: (t1.neighbors - times0.neighbors) * per,
+            density: (t1.density - times0.density) * per,
+            forces: (t1.forces - times0.forces) * per,
+            fiber: (t1.fiber - times0.fiber) * per,
+            integrate: (t1.integrate - times0.integrate) * per,
+        };
         Ok(BenchResult {
             threads,
             n_fluid,
@@ -69,6 +128,10 @@ pub fn measure(
             steps,
             wall_s,
             updates_per_s: n_fluid as f64 * steps as f64 / wall_s,
+            phase_per_step_s,
+            pair_list_builds: sim.pair_list_builds() - builds0,
+            pairs_per_particle: sim.pairs_listed() as f64 / sim.particles.len() as f64,
+            peak_memory_bytes: crate::output::runinfo::peak_memory_bytes(),
         })
     })
 }

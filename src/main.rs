@@ -72,9 +72,16 @@ enum Command {
         /// Repetitions of each measurement (the median is reported).
         #[arg(long, default_value_t = 1)]
         repeat: usize,
-        /// Overrides on the reference workload, e.g. --set cohesion.enabled=false.
+        /// Overrides on the workload, e.g. --set cohesion.enabled=false.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Measure this case (built-in name or TOML file) instead of the reference workload.
+        #[arg(long)]
+        case: Option<String>,
+        /// Start from the latest checkpoint of this run directory (a developed flow) instead
+        /// of a case at rest.
+        #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["case", "set"])]
+        from: Option<PathBuf>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -411,9 +418,16 @@ fn cmd_bench(
     threads: Vec<usize>,
     repeat: usize,
     set: Vec<String>,
+    case: Option<String>,
+    from: Option<PathBuf>,
     json: bool,
 ) -> Result<i32> {
-    let case = bench::reference_case(&set)?;
+    let start = match (&case, &from) {
+        (_, Some(dir)) => bench::Start::from_run(dir).map_err(anyhow::Error::msg)?,
+        (None, None) => bench::Start::Rest(bench::reference_case(&set)?),
+        (Some(spec), None) => bench::Start::Rest(load(spec, &set)?.case),
+    };
+    let case = start.case();
     let threads = if threads.is_empty() {
         vec![1, 2]
     } else {
@@ -423,21 +437,32 @@ fn cmd_bench(
     for &t in &threads {
         let mut runs = Vec::new();
         for _ in 0..repeat.max(1) {
-            runs.push(bench::measure(&case, steps, 20, t).map_err(anyhow::Error::msg)?);
+            runs.push(bench::measure(&start, steps, 20, t).map_err(anyhow::Error::msg)?);
         }
         runs.sort_by(|a, b| a.updates_per_s.total_cmp(&b.updates_per_s));
         let (lo, hi) = (runs[0].updates_per_s, runs[runs.len() - 1].updates_per_s);
         let med = runs[runs.len() / 2].clone();
+        let ph = &med.phase_per_step_s;
+        let mem_mb = med.peak_memory_bytes.map(|b| b as f64 / 1e6);
         if !json {
             println!(
-                "fibersph-{} threads={} particles={} steps={} wall_s={:.2} updates_per_s={:.3e} (min {:.3e}, max {:.3e}, {} runs)",
-                fibersph::VERSION, t, med.n_fluid, steps, med.wall_s, med.updates_per_s, lo, hi, runs.len()
+                "fibersph-{} case={} threads={} particles={} steps={} wall_s={:.2} updates_per_s={:.3e} (min {:.3e}, max {:.3e}, {} runs)",
+                fibersph::VERSION, case.name, t, med.n_fluid, steps, med.wall_s, med.updates_per_s, lo, hi, runs.len()
+            );
+            println!(
+                "  per step [us]: neighbors {:.1} ({} builds, {:.2} pairs/particle), density {:.1}, forces {:.1}, fiber {:.1}, integrate {:.1}; peak memory {}",
+                ph.neighbors * 1e6, med.pair_list_builds, med.pairs_per_particle, ph.density * 1e6, ph.forces * 1e6,
+                ph.fiber * 1e6, ph.integrate * 1e6,
+                mem_mb.map_or("n/a".to_string(), |m| format!("{m:.1} MB")),
             );
         }
         results.push(serde_json::json!({
-            "threads": t, "particles": med.n_fluid, "particles_total": med.n_total,
-            "steps": steps, "wall_s": med.wall_s, "updates_per_s": med.updates_per_s,
-            "updates_per_s_min": lo, "updates_per_s_max": hi, "runs": runs.len(),
+            "case": case.name, "threads": t, "particles": med.n_fluid,
+            "particles_total": med.n_total, "steps": steps, "wall_s": med.wall_s,
+            "updates_per_s": med.updates_per_s, "updates_per_s_min": lo,
+            "updates_per_s_max": hi, "runs": runs.len(), "phase_per_step_s": ph,
+            "pair_list_builds": med.pair_list_builds,
+            "pairs_per_particle": med.pairs_per_particle, "peak_memory_bytes": med.peak_memory_bytes,
         }));
     }
     if json {
@@ -528,8 +553,10 @@ fn main() {
             threads,
             repeat,
             set,
+            case,
+            from,
             json,
-        } => cmd_bench(steps, threads, repeat, set, json),
+        } => cmd_bench(steps, threads, repeat, set, case, from, json),
         Command::Validate { which } => cmd_validate(which),
     };
     match result {

@@ -237,6 +237,9 @@ fn new_info(case: &Case, cfg: &RunConfig) -> RunInfo {
         n_wall: derived.n_wall,
         wall_s: 0.0,
         particle_updates_per_s: 0.0,
+        phase_s: Default::default(),
+        pair_list_builds: 0,
+        peak_memory_bytes: None,
         divergence: None,
     }
 }
@@ -532,6 +535,9 @@ fn drive(
     info.t = sim.time();
     info.wall_s = wall_s;
     info.particle_updates_per_s = ups;
+    info.phase_s = sim.phase_times();
+    info.pair_list_builds = sim.pair_list_builds();
+    info.peak_memory_bytes = runinfo::peak_memory_bytes();
     info.ended = Some(runinfo::now_utc());
     info.write(dir)
         .map_err(|e| Error::io(dir.join("run.json"), e))?;

@@ -9,7 +9,7 @@ use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::DtControl;
-use crate::neighbors::pairs::{ImageWalls, PairBands};
+use crate::neighbors::pairs::{displacement2, ImageWalls, PairBands};
 use crate::neighbors::CellGrid;
 use crate::output::checkpoint::SimState;
 use crate::particles::{Kind, Particles, PermuteScratch};
@@ -21,7 +21,7 @@ const CELL_REACH: usize = 2;
 
 /// The skin of the pair list over h: pairs are listed within 2h + skin and the list is rebuilt
 /// when a particle has moved skin/2 (see [`crate::neighbors::pairs`]).
-pub const SKIN_OVER_H: f64 = 0.2;
+pub const SKIN_OVER_H: f64 = 0.1;
 
 /// Largest fiber segment stretch |r/r⁰ − 1| before the run stops.
 const MAX_STRETCH: f64 = 0.05;
@@ -105,6 +105,36 @@ impl Impulses {
     }
 }
 
+/// Wall-clock time spent in each phase of [`Simulation::step`] since the start [s].
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct PhaseTimes {
+    /// Sorting by cell and listing the pairs (only on the steps that rebuild).
+    pub neighbors: f64,
+    /// Eq. (9), the density pass.
+    pub density: f64,
+    /// Eqs. (12), (13), the momentum pass (with the force diagnostics and the wall states).
+    pub forces: f64,
+    /// Eqs. (15)–(18), the fiber forces and constraints.
+    pub fiber: f64,
+    /// Kicks, drift, density and pressure update, porous layer, guards, dt.
+    pub integrate: f64,
+}
+
+impl PhaseTimes {
+    /// The sum of all phases [s].
+    pub fn total(&self) -> f64 {
+        self.neighbors + self.density + self.forces + self.fiber + self.integrate
+    }
+}
+
+/// Adds the time since `*t0` to `slot` and restarts the clock.
+#[inline]
+fn lap(t0: &mut std::time::Instant, slot: &mut f64) {
+    let now = std::time::Instant::now();
+    *slot += (now - *t0).as_secs_f64();
+    *t0 = now;
+}
+
 /// One bin of a velocity profile across the channel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProfileBin {
@@ -132,6 +162,7 @@ pub struct Simulation {
     band_forces: Vec<Forces>,
     /// The fluid forces on fibers and walls from the last force evaluation.
     forces_now: Forces,
+    times: PhaseTimes,
     fibers: Fibers,
     porous: Option<PorousLayer>,
     impulses: Impulses,
@@ -227,6 +258,7 @@ impl Simulation {
             pairs,
             band_forces: Vec::new(),
             forces_now: Forces::default(),
+            times: PhaseTimes::default(),
             fibers,
             porous: case.porous.enabled.then(|| {
                 PorousLayer::new(
@@ -323,16 +355,21 @@ impl Simulation {
             // The saved order was sorted by cell on the saved list origin: sorting again on
             // it is the identity, and the list built from it is the one the run had.
             let (x0, y0) = state.pair_origin;
-            let perm = sim
-                .grid
-                .sort(&x0, &y0)
-                .expect("a checkpointed state lies inside the domain");
-            assert!(
-                perm.iter().enumerate().all(|(i, &j)| j as usize == i),
-                "checkpointed particles are not in the order of their pair list"
-            );
-            let walls = sim.image_walls();
-            sim.pairs.build(&sim.grid, &sim.particles, &x0, &y0, walls);
+            let same_order = x0.len() == sim.particles.len()
+                && match sim.grid.sort(&x0, &y0) {
+                    Ok(perm) => perm.iter().enumerate().all(|(i, &j)| j as usize == i),
+                    Err(_) => false,
+                };
+            if same_order {
+                let walls = sim.image_walls();
+                sim.pairs.build(&sim.grid, &sim.particles, &x0, &y0, walls);
+            } else {
+                // A state from a build with another pair-list layout: valid, but the
+                // continuation is not bit-identical to the original run.
+                tracing::warn!("checkpoint from another pair-list layout: rebuilding the list");
+                sim.rebuild()
+                    .expect("a checkpointed state lies inside the domain");
+            }
         }
         sim.fibers.update_slots(&sim.particles.id);
         sim
@@ -397,6 +434,16 @@ impl Simulation {
         Ok(())
     }
 
+    /// Wall-clock time per phase of the steps so far.
+    pub fn phase_times(&self) -> PhaseTimes {
+        self.times
+    }
+
+    /// Pairs in the current pair list (real partners and images; a diagnostic).
+    pub fn pairs_listed(&self) -> usize {
+        self.pairs.total()
+    }
+
     /// Number of pair-list builds so far (a diagnostic).
     pub fn pair_list_builds(&self) -> u64 {
         self.pairs.builds()
@@ -418,6 +465,7 @@ impl Simulation {
     /// Wall states, fluid and fiber accelerations at the current positions, into
     /// `self.rates`; fails if a fiber segment is stretched beyond 5 %.
     fn evaluate(&mut self, g: (f64, f64)) -> Result<(), Divergence> {
+        let mut t0 = std::time::Instant::now();
         if self.case.walls.model == WallModel::Particles {
             walls::update_wall_states(
                 &self.model,
@@ -446,8 +494,10 @@ impl Simulation {
             self.rates
                 .resize(self.particles.len(), rates::Rate::default());
         }
+        lap(&mut t0, &mut self.times.forces);
         if !self.fibers.is_empty() {
             let (stretch, i) = self.fibers.accelerations(&self.particles, &mut self.rates);
+            lap(&mut t0, &mut self.times.fiber);
             if stretch > MAX_STRETCH {
                 return Err(self.divergence(i, Breach::FiberStretch { stretch }));
             }
@@ -459,34 +509,51 @@ impl Simulation {
     /// state is left as it was found at the breach (time and step advanced) and the error
     /// names the offending particle.
     pub fn step(&mut self) -> Result<(), Divergence> {
+        let mut t0 = std::time::Instant::now();
         let dt = self.dt;
         let length = self.case.domain.length;
         let (rho0, c2) = (self.model.rho0, self.model.c2);
-        // 1. Kick to v^{n+1/2}, drift to x^{n+1}.
-        {
+        // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
+        //    pair list was built.
+        let moved2 = {
             let p = &mut self.particles;
+            let (x0, y0) = self.pairs.origin();
+            let listed = x0.len() == p.x.len();
             (
                 &mut p.x, &mut p.y, &mut p.vx, &mut p.vy, &p.ax, &p.ay, &p.kind,
             )
                 .into_par_iter()
+                .enumerate()
                 .with_min_len(2048)
-                .for_each(|(x, y, vx, vy, ax, ay, kind)| {
+                .map(|(i, (x, y, vx, vy, ax, ay, kind))| {
                     if *kind == Kind::Wall {
-                        return;
+                        return 0.0;
                     }
                     *vx += 0.5 * dt * *ax;
                     *vy += 0.5 * dt * *ay;
                     *x = wrap(*x + dt * *vx, length);
                     *y += dt * *vy;
-                });
-        }
+                    if listed {
+                        displacement2(*x, *y, x0[i], y0[i], length)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                // NaN (a diverging particle) propagates and counts as moved.
+                .reduce(
+                    || 0.0,
+                    |a, b| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) },
+                )
+        };
         self.t += dt;
         self.step += 1;
         // Without fluid there are no pair interactions: no neighbor search, no density.
         let fluid = self.case.fluid.enabled;
-        if fluid && self.pairs.needs_rebuild(&self.particles, length) {
+        lap(&mut t0, &mut self.times.integrate);
+        if fluid && !(moved2 <= self.pairs.trigger2()) {
             self.rebuild()?;
         }
+        lap(&mut t0, &mut self.times.neighbors);
         // 2. Density to ρ^{n+1} with v^{n+1/2} at mid-step positions (Eq. 9); then predict
         //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
         if fluid {
@@ -501,6 +568,7 @@ impl Simulation {
         } else {
             self.density_rates.resize(self.particles.len(), 0.0);
         }
+        lap(&mut t0, &mut self.times.density);
         {
             let p = &mut self.particles;
             (
@@ -537,7 +605,9 @@ impl Simulation {
         }
         // 3. Walls and accelerations a^{n+1} at (x^{n+1}, ρ^{n+1}, v*, t^{n+1}).
         let g = self.body_force(self.t);
+        lap(&mut t0, &mut self.times.integrate);
         self.evaluate(g)?;
+        let mut t0 = std::time::Instant::now();
         // 4. Kick: v^{n+1} = v* + ½Δt (a^{n+1} − a^n); guards.
         let guards = &self.case.guards;
         let (dmin, dmax) = (guards.density_min * rho0, guards.density_max * rho0);
@@ -612,6 +682,7 @@ impl Simulation {
             let cur = self.forces();
             self.impulses.add(cur, dt);
         }
+        lap(&mut t0, &mut self.times.integrate);
         Ok(())
     }
 

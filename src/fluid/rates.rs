@@ -149,6 +149,8 @@ pub fn compute_density_rates(
             for &e in band.partners(a) {
                 let b = (e & INDEX) as usize;
                 let dx = min_image(xa - x[b], length);
+                // The kernel is zero beyond the support: no test (a branch here costs more
+                // than the arithmetic it would skip).
                 let c = density_pair(m, vxa - vx[b], vya - vy[b], dx, ya - y[b], half_dt);
                 d += mass[b] * c;
                 w[b] += ma * c;
@@ -229,6 +231,7 @@ pub fn compute_rates(
         scratch: &mut [Forces],
     ) {
         let (x, y, kind, inv_mass) = (&p.x, &p.y, &p.kind, &pairs.inv_mass);
+        let support2 = m.kernel.support().powi(2);
         pairs.sweep(out, scratch, |band: &Band, w: &mut Window<Rate>| {
             let mut forces = Forces::default();
             for a in band.start..band.end {
@@ -239,7 +242,12 @@ pub fn compute_rates(
                     let b = (e & INDEX) as usize;
                     let dx = min_image(xa - x[b], length);
                     let dy = ya - y[b];
-                    let parts = pair_force::<COHESION>(m, &sa, &side(p, b), dx, dy, dx * dx + dy * dy);
+                    let r2 = dx * dx + dy * dy;
+                    // A listed pair beyond the support (in the skin) contributes nothing.
+                    if r2 >= support2 {
+                        continue;
+                    }
+                    let parts = pair_force::<COHESION>(m, &sa, &side(p, b), dx, dy, r2);
                     let [tx, ty] = total(&parts);
                     fx += tx;
                     fy += ty;
@@ -278,8 +286,18 @@ pub fn compute_rates(
             forces
         });
     }
-    out.clear();
+    // The sums start from the body force (zero for walls).
     out.resize(p.len(), Rate::default());
+    out.par_iter_mut()
+        .zip(p.kind.par_iter())
+        .with_min_len(4096)
+        .for_each(|(r, k)| {
+            *r = if *k == Kind::Wall {
+                Rate::default()
+            } else {
+                Rate { ax: g.0, ay: g.1 }
+            };
+        });
     scratch.clear();
     scratch.resize(pairs.len(), Forces::default());
     if m.cohesion.is_some() {
@@ -287,17 +305,17 @@ pub fn compute_rates(
     } else {
         sweep::<false>(m, pairs, p, length, out, scratch);
     }
-    out.par_iter_mut()
-        .zip(p.kind.par_iter())
-        .with_min_len(4096)
-        .for_each(|(r, k)| {
-            if *k == Kind::Wall {
-                *r = Rate::default();
-            } else {
-                r.ax += g.0;
-                r.ay += g.1;
-            }
-        });
+    // Wall particles (fixed) gathered their pair reactions: they have no acceleration.
+    if m.mirror.is_none() {
+        out.par_iter_mut()
+            .zip(p.kind.par_iter())
+            .with_min_len(4096)
+            .for_each(|(r, k)| {
+                if *k == Kind::Wall {
+                    *r = Rate::default();
+                }
+            });
+    }
     let mut sum = Forces::default();
     for f in scratch.iter() {
         sum.add(f);

@@ -165,7 +165,7 @@ impl CellGrid {
 
     /// Fills `spans` with the candidate ranges around cell `cell`; returns how many.
     #[inline(always)]
-    fn spans(&self, cell: u32, spans: &mut [Span; 18]) -> usize {
+    fn spans(&self, cell: u32, forward: bool, spans: &mut [Span; 18]) -> usize {
         let ncx = self.ncx as isize;
         let cx = (cell as usize % self.ncx) as isize;
         let cy = (cell as usize / self.ncx) as isize;
@@ -173,7 +173,7 @@ impl CellGrid {
         let lo = cx - r;
         let hi = cx + r;
         let mut k = 0;
-        let row_lo = (cy - r).max(0);
+        let row_lo = if forward { cy } else { (cy - r).max(0) };
         let row_hi = (cy + r).min(self.ncy as isize - 1);
         for row in row_lo..=row_hi {
             let base = (row * ncx) as usize;
@@ -209,7 +209,24 @@ impl CellGrid {
         y: &[f64],
         f: impl FnMut(usize, f64, f64, f64),
     ) {
-        self.scan(self.cell_of[a], x[a], y[a], x, y, f);
+        self.scan(self.cell_of[a], false, x[a], y[a], x, y, f);
+    }
+
+    /// As [`CellGrid::for_each_neighbor`], but only for b > a (each pair once, from its
+    /// first particle): rows below a's hold only smaller indices and are not scanned.
+    #[inline(always)]
+    pub fn for_each_later_neighbor(
+        &self,
+        a: usize,
+        x: &[f64],
+        y: &[f64],
+        mut f: impl FnMut(usize, f64, f64, f64),
+    ) {
+        self.scan(self.cell_of[a], true, x[a], y[a], x, y, |b, dx, dy, r2| {
+            if b > a {
+                f(b, dx, dy, r2)
+            }
+        });
     }
 
     /// Calls `f(b, dx, dy, r2)` for every particle b within the support of the point
@@ -225,7 +242,7 @@ impl CellGrid {
         f: impl FnMut(usize, f64, f64, f64),
     ) {
         if let Some(cell) = self.cell_index(xq, yq) {
-            self.scan(cell, xq, yq, x, y, f);
+            self.scan(cell, false, xq, yq, x, y, f);
         }
     }
 
@@ -233,6 +250,7 @@ impl CellGrid {
     fn scan(
         &self,
         cell: u32,
+        forward: bool,
         xa: f64,
         ya: f64,
         x: &[f64],
@@ -244,7 +262,7 @@ impl CellGrid {
             end: 0,
             shift: 0.0,
         }; 18];
-        let ns = self.spans(cell, &mut spans);
+        let ns = self.spans(cell, forward, &mut spans);
         for s in &spans[..ns] {
             let (start, end) = (s.start as usize, s.end as usize);
             let xs = &x[start..end];
@@ -312,6 +330,11 @@ mod tests {
             });
             found.sort_unstable();
             assert_eq!(found, reference[a], "particle {a} at ({}, {})", x[a], y[a]);
+            let mut later = Vec::new();
+            grid.for_each_later_neighbor(a, &x, &y, |b, _, _, _| later.push(b));
+            later.sort_unstable();
+            let expect: Vec<usize> = reference[a].iter().copied().filter(|&b| b > a).collect();
+            assert_eq!(later, expect, "later neighbours of {a}");
             // The same set from a point query at the particle's mirror image in y = 0 finds
             // the particles near the mirror point.
             let (xq, yq) = (x[a], -y[a]);

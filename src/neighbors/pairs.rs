@@ -88,6 +88,14 @@ struct SharedMut<T>(*mut T);
 unsafe impl<T: Send> Send for SharedMut<T> {}
 unsafe impl<T: Send> Sync for SharedMut<T> {}
 
+/// The squared distance [m²] from (x0, y0) to (x, y), x by minimum image over `length` [m].
+#[inline(always)]
+pub fn displacement2(x: f64, y: f64, x0: f64, y0: f64, length: f64) -> f64 {
+    let dx = min_image(x - x0, length);
+    let dy = y - y0;
+    dx * dx + dy * dy
+}
+
 /// Mirror walls for the image list: the channel height [m].
 #[derive(Debug, Clone, Copy)]
 pub struct ImageWalls {
@@ -158,22 +166,10 @@ impl PairBands {
         (&self.x0, &self.y0)
     }
 
-    /// True if some moving particle is farther than half the skin from where it was at the
-    /// last build (x by minimum image over the period `length` [m]), or if nothing is built.
-    pub fn needs_rebuild(&self, p: &Particles, length: f64) -> bool {
-        if self.x0.len() != p.len() {
-            return true;
-        }
-        let t2 = self.trigger * self.trigger;
-        (&p.x, &p.y, &self.x0, &self.y0, &p.kind)
-            .into_par_iter()
-            .with_min_len(4096)
-            .any(|(x, y, x0, y0, k)| {
-                let dx = min_image(x - x0, length);
-                let dy = y - y0;
-                // NaN counts as moved: the guards of the step report it.
-                *k != Kind::Wall && !(dx * dx + dy * dy <= t2)
-            })
+    /// The squared distance [m²] a particle may move from where it was at the last build
+    /// before the list must be rebuilt.
+    pub fn trigger2(&self) -> f64 {
+        self.trigger * self.trigger
     }
 
     /// Lists the pairs of particles `p` at positions (`x`, `y`) (the positions the grid was
@@ -210,8 +206,8 @@ impl PairBands {
                 let wall_a = kind[a] == Kind::Wall;
                 let fluid_a = kind[a] == Kind::Fluid;
                 let partners = &mut band.partners;
-                grid.for_each_neighbor(a, x, y, |b, _, _, _| {
-                    if b <= a || (wall_a && kind[b] == Kind::Wall) {
+                grid.for_each_later_neighbor(a, x, y, |b, _, _, _| {
+                    if wall_a && kind[b] == Kind::Wall {
                         return;
                     }
                     let special = !(fluid_a && kind[b] == Kind::Fluid);

@@ -38,6 +38,13 @@ pub struct RunInfo {
     pub wall_s: f64,
     /// Particle (fluid and fiber) updates per second of wall-clock time.
     pub particle_updates_per_s: f64,
+    /// Wall-clock time per phase of the steps [s] (of this process: since the resume for a
+    /// resumed run).
+    pub phase_s: crate::sim::PhaseTimes,
+    /// How often the pair list was built (sort by cell + listing; the other steps reuse it).
+    pub pair_list_builds: u64,
+    /// Peak resident memory of the process [bytes] (Linux; absent elsewhere).
+    pub peak_memory_bytes: Option<u64>,
     /// The guard that stopped a diverged run.
     pub divergence: Option<Divergence>,
 }
@@ -48,6 +55,15 @@ impl RunInfo {
         let text = serde_json::to_string_pretty(self).expect("serialisable");
         write_atomic(&dir.join("run.json"), text.as_bytes())
     }
+}
+
+/// The peak resident set size of this process [bytes] (`VmHWM` of /proc/self/status; None
+/// where that is not available).
+pub fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// The git commit the binary was built from, if the build could tell.
