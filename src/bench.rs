@@ -59,7 +59,7 @@ pub enum Start {
     Rest(Case),
     /// The checkpoint of run directory `dir` (its case.toml and latest checkpoint): a
     /// developed flow, with the pair-list rebuild rate and wake of a real run.
-    Checkpoint(Case, crate::output::checkpoint::SimState),
+    Checkpoint(Case, Box<crate::output::checkpoint::SimState>),
 }
 
 impl Start {
@@ -69,9 +69,8 @@ impl Start {
         let case = case::load(&spec.to_string_lossy(), &[])
             .map_err(|e| e.to_string())?
             .case;
-        let (ck, _, _) =
-            crate::output::checkpoint::read_latest(dir).map_err(|e| e.to_string())?;
-        Ok(Start::Checkpoint(case, ck.sim))
+        let (ck, _, _) = crate::output::checkpoint::read_latest(dir).map_err(|e| e.to_string())?;
+        Ok(Start::Checkpoint(case, Box::new(ck.sim)))
     }
 
     /// The case measured.
@@ -84,7 +83,7 @@ impl Start {
     fn simulation(&self) -> Simulation {
         match self {
             Start::Rest(c) => Simulation::new(c),
-            Start::Checkpoint(c, s) => Simulation::restore(c, s.clone()),
+            Start::Checkpoint(c, s) => Simulation::restore(c, (**s).clone()),
         }
     }
 }

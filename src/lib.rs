@@ -18,6 +18,7 @@
 //! The library never prints: it logs through `tracing` and reports progress through a
 //! callback; the binary sets up logging and the progress bar.
 
+pub mod analysis;
 pub mod bench;
 pub mod boundary;
 pub mod case;

@@ -86,6 +86,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Post-process a run directory: smoothed drag (Eqs. 26-27), power-law fits, drag
+    /// coefficient, bending modes, shedding onset; writes figures/ and summary.json.
+    Analyze {
+        /// The run directory (finished, interrupted or still running).
+        dir: PathBuf,
+        /// h^t of Eq. (26) [s].
+        #[arg(long, default_value_t = 0.01)]
+        smoothing_length: f64,
+        /// Leave velocities below this out of the fits [m/s].
+        #[arg(long, default_value_t = 0.2)]
+        u_min: f64,
+        /// Breakpoint of the piecewise fit [m/s] (default: the largest jump of C_D).
+        #[arg(long)]
+        u_break: Option<f64>,
+        /// Converted thickness of Eq. (28) [m] (default 2.1e-6 rigid, 1.6e-6 flexible).
+        #[arg(long)]
+        thickness: Option<f64>,
+    },
     /// Run a validation case and compare it with its reference.
     Validate {
         #[command(subcommand)]
@@ -471,6 +489,85 @@ fn cmd_bench(
     Ok(0)
 }
 
+fn cmd_analyze(
+    dir: &Path,
+    smoothing_length: f64,
+    u_min: f64,
+    u_break: Option<f64>,
+    thickness: Option<f64>,
+) -> Result<i32> {
+    if !(smoothing_length > 0.0 && smoothing_length.is_finite()) {
+        anyhow::bail!("--smoothing-length must be a positive time in s, got {smoothing_length}");
+    }
+    let opt = fibersph::analysis::Options {
+        smoothing_length,
+        u_min,
+        u_break,
+        thickness,
+        ..Default::default()
+    };
+    let r = fibersph::analysis::analyze(dir, &opt)?;
+    println!(
+        "analysed {} ({} samples, t = {:.4} s, u_mean = {:.4} m/s)",
+        dir.display(),
+        r.samples,
+        r.t_last,
+        r.u_last
+    );
+    if let Some(d) = &r.drag {
+        let show = |name: &str, f: &Option<fibersph::analysis::fit::PowerFit>| {
+            match f {
+            Some(f) => println!(
+                "  {name:<22} D = {:.4e} U^{:.3} (± {:.3}), R² = {:.4}, {} points, U = {:.3}-{:.3} m/s",
+                f.alpha, f.beta, f.beta_se, f.r2, f.n, f.u_min, f.u_max
+            ),
+            None => println!("  {name:<22} (too few points)"),
+        }
+        };
+        show("drag fit", &d.fit);
+        if let Some(b) = d.u_break {
+            println!(
+                "  breakpoint             U = {b:.3} m/s ({})",
+                if d.u_break_detected {
+                    "largest jump of C_D"
+                } else {
+                    "given"
+                }
+            );
+        }
+        show("below the breakpoint", &d.fit_below);
+        show("above the breakpoint", &d.fit_above);
+        show("drag per unit length", &d.fit_per_length);
+        println!(
+            "  final                  drag {:.4e} N/m, C_D {:.4}, profile length {:.4e} m",
+            d.final_drag, d.final_drag_coefficient, d.final_profile_length
+        );
+    }
+    for m in &r.modes {
+        println!(
+            "  mode {:<10} from t = {:.4} s (u_mean = {:.4} m/s){}",
+            serde_json::to_value(m.mode)?.as_str().unwrap_or("?"),
+            m.t_start,
+            m.u_start,
+            m.frequency_hz
+                .map_or(String::new(), |f| format!(", {f:.2} Hz")),
+        );
+    }
+    if let Some(o) = r.shedding_onset {
+        println!(
+            "  shedding onset         t = {:.4} s, u_mean = {:.4} m/s",
+            o.t, o.u
+        );
+    }
+    println!(
+        "  wrote {}/summary.json and {} figures in {}/figures/ (SVG + CSV)",
+        dir.display(),
+        r.figures.len(),
+        dir.display()
+    );
+    Ok(0)
+}
+
 fn cmd_validate(which: ValidateCase) -> Result<i32> {
     match which {
         ValidateCase::Poiseuille {
@@ -558,6 +655,13 @@ fn main() {
             json,
         } => cmd_bench(steps, threads, repeat, set, case, from, json),
         Command::Validate { which } => cmd_validate(which),
+        Command::Analyze {
+            dir,
+            smoothing_length,
+            u_min,
+            u_break,
+            thickness,
+        } => cmd_analyze(&dir, smoothing_length, u_min, u_break, thickness),
     };
     match result {
         Ok(code) => std::process::exit(code),

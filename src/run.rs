@@ -551,26 +551,7 @@ fn drive(
     })
 }
 
-/// Dominant frequency [Hz] of a sampled signal from its crossings of the mean (linearly
-/// interpolated), or None with fewer than three crossings.
-pub fn crossing_frequency(samples: &[(f64, f64)]) -> Option<f64> {
-    if samples.len() < 3 {
-        return None;
-    }
-    let mean = samples.iter().map(|s| s.1).sum::<f64>() / samples.len() as f64;
-    let mut crossings = Vec::new();
-    for w in samples.windows(2) {
-        let (a, b) = (w[0].1 - mean, w[1].1 - mean);
-        if a == 0.0 || a * b < 0.0 {
-            crossings.push(w[0].0 + (w[1].0 - w[0].0) * a / (a - b));
-        }
-    }
-    if crossings.len() < 3 {
-        return None;
-    }
-    let span = crossings[crossings.len() - 1] - crossings[0];
-    Some((crossings.len() - 1) as f64 / (2.0 * span))
-}
+pub use crate::analysis::modes::crossing_frequency;
 
 /// `summary.json` of a run with fibers: the first fiber's tip state at the top level (for the
 /// validation cases), every fiber's under `fibers`, and the frequency of the first fiber's tip

@@ -276,7 +276,8 @@ impl Simulation {
             dt: 0.0,
             dt_limit: DtLimit::Fixed,
         };
-        sim.rebuild().expect("initial particles lie inside the domain");
+        sim.rebuild()
+            .expect("initial particles lie inside the domain");
         let p = &mut sim.particles;
         for i in 0..p.len() {
             p.p[i] = eos::pressure(p.rho[i], sim.model.rho0, sim.model.c2);
@@ -542,7 +543,13 @@ impl Simulation {
                 // NaN (a diverging particle) propagates and counts as moved.
                 .reduce(
                     || 0.0,
-                    |a, b| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) },
+                    |a, b| {
+                        if a.is_nan() || b.is_nan() {
+                            f64::NAN
+                        } else {
+                            a.max(b)
+                        }
+                    },
                 )
         };
         self.t += dt;
@@ -550,7 +557,8 @@ impl Simulation {
         // Without fluid there are no pair interactions: no neighbor search, no density.
         let fluid = self.case.fluid.enabled;
         lap(&mut t0, &mut self.times.integrate);
-        if fluid && !(moved2 <= self.pairs.trigger2()) {
+        // NaN (a diverging particle) rebuilds too: the sort then reports it.
+        if fluid && (moved2.is_nan() || moved2 > self.pairs.trigger2()) {
             self.rebuild()?;
         }
         lap(&mut t0, &mut self.times.neighbors);

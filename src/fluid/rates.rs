@@ -266,8 +266,14 @@ pub fn compute_rates(
                         let dx = min_image(xa - x[b], length);
                         let dy = ya - (2.0 * wy - y[b]);
                         let img = image_side(p, b, wy, walls);
-                        let [tx, ty] =
-                            total(&pair_force::<COHESION>(m, &sa, &img, dx, dy, dx * dx + dy * dy));
+                        let [tx, ty] = total(&pair_force::<COHESION>(
+                            m,
+                            &sa,
+                            &img,
+                            dx,
+                            dy,
+                            dx * dx + dy * dy,
+                        ));
                         ix += tx;
                         iy += ty;
                     }
@@ -350,4 +356,3 @@ impl Drag {
         }
     }
 }
-

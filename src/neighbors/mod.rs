@@ -247,6 +247,7 @@ impl CellGrid {
     }
 
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn scan(
         &self,
         cell: u32,

@@ -1,0 +1,520 @@
+//! Post-processing of a run directory (`fibersph analyze`): drag smoothing (Eqs. 26–27),
+//! power-law fits, drag coefficient and the thickness conversion (Eq. 28), bending modes,
+//! the shedding onset, and the figures of the paper's kind. Reads only `case.toml`,
+//! `series.csv` and `fiber.csv`, so it works on finished, interrupted and running runs.
+
+pub mod fit;
+pub mod modes;
+pub mod plot;
+pub mod smooth;
+
+use crate::case::{self, Case, Constraint};
+use fit::PowerFit;
+use modes::{EndSample, ModeCriteria, ModeSpan};
+use plot::{Figure, Series, Style};
+use serde::Serialize;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Options of the analysis.
+#[derive(Debug, Clone, Serialize)]
+pub struct Options {
+    /// h^t of Eq. (26) [s] (paper: 0.01 s).
+    pub smoothing_length: f64,
+    /// Velocities below this are left out of the fits [m/s] (paper: 0.2 m/s).
+    pub u_min: f64,
+    /// The breakpoint of the piecewise fit [m/s]; detected from the drag coefficient if None.
+    pub u_break: Option<f64>,
+    /// δ of Eq. (28) [m]; by default 2.1 µm for a rigid fiber and 1.6 µm otherwise (the
+    /// paper's converted thicknesses).
+    pub thickness: Option<f64>,
+    pub modes: ModeCriteria,
+    pub shedding: SheddingCriteria,
+}
+
+/// When the lift counts as shedding: its peak-to-peak (less trend) over `window` s exceeds
+/// `fraction` of the mean smoothed drag there, for `min_duration` s.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SheddingCriteria {
+    pub window: f64,
+    pub fraction: f64,
+    pub min_duration: f64,
+}
+
+impl Default for SheddingCriteria {
+    fn default() -> Self {
+        Self {
+            window: 0.05,
+            fraction: 0.25,
+            min_duration: 0.05,
+        }
+    }
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            smoothing_length: 0.01,
+            u_min: 0.2,
+            u_break: None,
+            thickness: None,
+            modes: ModeCriteria::default(),
+            shedding: SheddingCriteria::default(),
+        }
+    }
+}
+
+/// Why a run directory could not be analysed.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    #[error("{0}: {1}")]
+    Read(PathBuf, String),
+    #[error("{0}: column '{1}' missing")]
+    Column(PathBuf, String),
+    #[error("{0}")]
+    Write(String),
+}
+
+/// The columns of a CSV file with `name [unit]` headers, by name.
+pub struct Table {
+    pub path: PathBuf,
+    columns: HashMap<String, Vec<f64>>,
+    pub rows: usize,
+}
+
+impl Table {
+    /// Reads a CSV file whose header cells are `name [unit]`; empty cells are NaN.
+    pub fn read(path: &Path) -> Result<Self, AnalysisError> {
+        let err = |e: String| AnalysisError::Read(path.to_path_buf(), e);
+        let mut rd = csv::ReaderBuilder::new()
+            .flexible(true)
+            .from_path(path)
+            .map_err(|e| err(e.to_string()))?;
+        let names: Vec<String> = rd
+            .headers()
+            .map_err(|e| err(e.to_string()))?
+            .iter()
+            .map(|h| h.split('[').next().unwrap_or(h).trim().to_string())
+            .collect();
+        let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+        let mut rows = 0;
+        for rec in rd.records() {
+            // A row cut short by a running writer is skipped.
+            let Ok(rec) = rec else { continue };
+            if rec.len() != names.len() {
+                continue;
+            }
+            for (k, cell) in rec.iter().enumerate() {
+                cols[k].push(cell.trim().parse().unwrap_or(f64::NAN));
+            }
+            rows += 1;
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            columns: names.into_iter().zip(cols).collect(),
+            rows,
+        })
+    }
+
+    /// Column `name`.
+    pub fn col(&self, name: &str) -> Result<&[f64], AnalysisError> {
+        self.columns
+            .get(name)
+            .map(|v| v.as_slice())
+            .ok_or_else(|| AnalysisError::Column(self.path.clone(), name.to_string()))
+    }
+
+    /// Column `name` if present.
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.columns.get(name).map(|v| v.as_slice())
+    }
+}
+
+/// The drag analysis of a run with a fiber in a fluid.
+#[derive(Debug, Clone, Serialize)]
+pub struct DragAnalysis {
+    /// D = αU^β over U ≥ u_min.
+    pub fit: Option<PowerFit>,
+    /// The breakpoint [m/s] (given, or the largest jump of the smoothed C_D).
+    pub u_break: Option<f64>,
+    pub u_break_detected: bool,
+    pub fit_below: Option<PowerFit>,
+    pub fit_above: Option<PowerFit>,
+    /// The same fits for the drag per unit profile length.
+    pub fit_per_length: Option<PowerFit>,
+    /// δ of Eq. (28) used for the converted drag [m].
+    pub thickness: f64,
+    /// The smoothed drag [N/m], C_D [-] and profile length [m] at the end of the run.
+    pub final_drag: f64,
+    pub final_drag_coefficient: f64,
+    pub final_profile_length: f64,
+}
+
+/// Onset of vortex shedding, from the lift (drag_y).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Onset {
+    pub t: f64,
+    pub u: f64,
+}
+
+/// What `analyze` found (also written, with the run's own summary, to `summary.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub options: Options,
+    pub samples: usize,
+    pub t_last: f64,
+    pub u_last: f64,
+    pub drag: Option<DragAnalysis>,
+    pub modes: Vec<ModeSpan>,
+    pub shedding_onset: Option<Onset>,
+    /// The figures written (file stems in `figures/`).
+    pub figures: Vec<String>,
+}
+
+/// Analyses run directory `dir`: writes `figures/` and merges the results into
+/// `summary.json` (keeping what the run wrote there).
+pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
+    let case_path = dir.join("case.toml");
+    let case = case::load(&case_path.to_string_lossy(), &[])
+        .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
+        .case;
+    let series = Table::read(&dir.join("series.csv"))?;
+    let fig_dir = dir.join("figures");
+    std::fs::create_dir_all(&fig_dir)
+        .map_err(|e| AnalysisError::Write(format!("{}: {e}", fig_dir.display())))?;
+    let t = series.col("t")?;
+    let u = series.col("u_mean")?;
+    let mut figures = Vec::new();
+    let mut save = |f: Figure, stem: &str| -> Result<(), AnalysisError> {
+        f.write(&fig_dir, stem).map_err(AnalysisError::Write)?;
+        figures.push(stem.to_string());
+        Ok(())
+    };
+    save(
+        Figure::new("Mean flow velocity (Fig. 2)", "t [s]", "u_mean [m/s]").with(Series::new(
+            &case.name,
+            zip(t, u),
+            Style::Line,
+        )),
+        "u_mean",
+    )?;
+    let mut report = Report {
+        options: opt.clone(),
+        samples: series.rows,
+        t_last: t.last().copied().unwrap_or(f64::NAN),
+        u_last: u.last().copied().unwrap_or(f64::NAN),
+        drag: None,
+        modes: Vec::new(),
+        shedding_onset: None,
+        figures: Vec::new(),
+    };
+    let fiber = case.fiber.first();
+    if let (Some(fc), Some(drag)) = (fiber, series.get("drag_x")) {
+        let ly = series.col("profile_length")?;
+        let ds = smooth::smooth(t, drag, opt.smoothing_length);
+        save(
+            Figure::new("Smoothed and raw drag (Fig. 8)", "t [s]", "drag_x [N/m]")
+                .with(Series::new(
+                    "raw (interval means)",
+                    zip(t, drag),
+                    Style::Line,
+                ))
+                .with(Series::new(
+                    format!("smoothed, Eq. 26, h_t = {} s", opt.smoothing_length),
+                    zip(t, &ds),
+                    Style::Line,
+                )),
+            "drag_smoothing",
+        )?;
+        let analysis = drag_analysis(&case, fc.constraint, t, u, &ds, ly, opt);
+        let cd = drag_coefficient(&case, u, &ds, ly);
+        let fit_line = |f: &Option<PowerFit>, name: &str| -> Option<Series> {
+            f.map(|f| {
+                let pts = (0..=40)
+                    .map(|k| {
+                        let x = f.u_min * (f.u_max / f.u_min).powf(k as f64 / 40.0);
+                        (x, f.alpha * x.powf(f.beta))
+                    })
+                    .collect();
+                Series::new(
+                    format!("{name}: β = {:.3} ± {:.3}", f.beta, f.beta_se),
+                    pts,
+                    Style::Dashed,
+                )
+            })
+        };
+        let keep = |v: &[f64]| -> Vec<(f64, f64)> {
+            zip(u, v).into_iter().filter(|p| p.0 >= opt.u_min).collect()
+        };
+        let mut lin = Figure::new(
+            "Drag against velocity (Fig. 10)",
+            "u_mean [m/s]",
+            "smoothed drag_x [N/m]",
+        )
+        .with(Series::new(&case.name, keep(&ds), Style::Points));
+        let mut log = Figure::new(
+            "Drag against velocity, log–log (Figs. 10–11)",
+            "u_mean [m/s]",
+            "smoothed drag_x [N/m]",
+        )
+        .log_log()
+        .with(Series::new(&case.name, keep(&ds), Style::Points));
+        for (f, name) in [
+            (&analysis.fit, "fit"),
+            (&analysis.fit_below, "below break"),
+            (&analysis.fit_above, "above break"),
+        ] {
+            if let Some(s) = fit_line(f, name) {
+                lin = lin.with(s.clone());
+                log = log.with(s);
+            }
+        }
+        save(lin, "drag_vs_u")?;
+        save(log, "drag_vs_u_loglog")?;
+        // Eq. (28): D* = D δ/δ0 with δ0 = 1 m (the 2D drag is per metre of depth).
+        let converted: Vec<f64> = ds.iter().map(|d| d * analysis.thickness / 1.0).collect();
+        save(
+            Figure::new(
+                "Drag per unit profile length, converted (Fig. 9, Eq. 28)",
+                "u_mean [m/s]",
+                &format!("D* / L_y [N/m²] (δ = {:.1} µm)", analysis.thickness * 1e6),
+            )
+            .with(Series::new(
+                &case.name,
+                keep(
+                    &converted
+                        .iter()
+                        .zip(ly)
+                        .map(|(d, l)| d / l)
+                        .collect::<Vec<_>>(),
+                ),
+                Style::Points,
+            )),
+            "drag_per_length_converted",
+        )?;
+        save(
+            Figure::new(
+                "Drag coefficient (Fig. 12)",
+                "u_mean [m/s]",
+                "C_D = D / (½ ρ L_y u²) [-]",
+            )
+            .with(Series::new(&case.name, keep(&cd), Style::Points)),
+            "drag_coefficient",
+        )?;
+        // Modes and end points.
+        let ends = end_samples(&series)?;
+        let center = (fc.center[0], fc.center[1]);
+        report.modes = modes::spans(&ends, fc.length, center, &opt.modes);
+        save(
+            Figure::new(
+                "End-point y against velocity (Fig. 7)",
+                "u_mean [m/s]",
+                "y [m]",
+            )
+            .with(Series::new(
+                "end 1",
+                ends.iter().map(|e| (e.u, e.end1.1)).collect(),
+                Style::Line,
+            ))
+            .with(Series::new(
+                "end 2",
+                ends.iter().map(|e| (e.u, e.end2.1)).collect(),
+                Style::Line,
+            )),
+            "end_y_vs_u",
+        )?;
+        if let Some(lift) = series.get("drag_y") {
+            report.shedding_onset = modes::shedding_onset(
+                t,
+                lift,
+                &ds,
+                opt.shedding.window,
+                opt.shedding.fraction,
+                opt.shedding.min_duration,
+            )
+            .map(|(t_on, i)| Onset { t: t_on, u: u[i] });
+            save(
+                Figure::new("Lift on the fiber", "t [s]", "drag_y [N/m]").with(Series::new(
+                    "drag_y",
+                    zip(t, lift),
+                    Style::Line,
+                )),
+                "lift",
+            )?;
+        }
+        let shapes = fiber_shapes(&dir.join("fiber.csv"), &report.modes, report.t_last)?;
+        if !shapes.is_empty() {
+            let mut f = Figure::new("Fiber shapes (Fig. 6)", "x [m]", "y [m]");
+            f.equal_axes = true;
+            for s in shapes {
+                f = f.with(s);
+            }
+            save(f, "fiber_shapes")?;
+        }
+        report.drag = Some(analysis);
+    }
+    report.figures = figures;
+    write_summary(dir, &report)?;
+    Ok(report)
+}
+
+fn zip(a: &[f64], b: &[f64]) -> Vec<(f64, f64)> {
+    a.iter().copied().zip(b.iter().copied()).collect()
+}
+
+/// C_D = D/(½ ρ L_y u²) per sample (NaN where u or L_y is zero).
+pub fn drag_coefficient(case: &Case, u: &[f64], drag: &[f64], ly: &[f64]) -> Vec<f64> {
+    let rho = case.fluid.density;
+    u.iter()
+        .zip(drag)
+        .zip(ly)
+        .map(|((u, d), l)| {
+            let q = 0.5 * rho * l * u * u;
+            if q > 0.0 {
+                d / q
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+fn drag_analysis(
+    case: &Case,
+    constraint: Constraint,
+    t: &[f64],
+    u: &[f64],
+    ds: &[f64],
+    ly: &[f64],
+    opt: &Options,
+) -> DragAnalysis {
+    let fit = fit::power_law(u, ds, opt.u_min, f64::INFINITY);
+    let cd = drag_coefficient(case, u, ds, ly);
+    // The jump window: the samples in 5 smoothing lengths (at least 5).
+    let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
+    let per_s = if span > 0.0 {
+        (t.len() - 1) as f64 / span
+    } else {
+        1.0
+    };
+    let window = ((5.0 * opt.smoothing_length * per_s).round() as usize).max(5);
+    let (u_break, detected) = match opt.u_break {
+        Some(b) => (Some(b), false),
+        None => (
+            fit::largest_jump(u, &cd, opt.u_min, f64::INFINITY, window),
+            true,
+        ),
+    };
+    let (fit_below, fit_above) = match u_break {
+        Some(b) => fit::piecewise(u, ds, opt.u_min, f64::INFINITY, b),
+        None => (None, None),
+    };
+    let per_len: Vec<f64> = ds.iter().zip(ly).map(|(d, l)| d / l).collect();
+    let thickness = opt.thickness.unwrap_or(if constraint == Constraint::Rigid {
+        2.1e-6
+    } else {
+        1.6e-6
+    });
+    let last = |v: &[f64]| {
+        v.iter()
+            .rev()
+            .copied()
+            .find(|x| x.is_finite())
+            .unwrap_or(f64::NAN)
+    };
+    DragAnalysis {
+        fit,
+        u_break,
+        u_break_detected: detected,
+        fit_below,
+        fit_above,
+        fit_per_length: fit::power_law(u, &per_len, opt.u_min, f64::INFINITY),
+        thickness,
+        final_drag: last(ds),
+        final_drag_coefficient: last(&cd),
+        final_profile_length: last(ly),
+    }
+}
+
+fn end_samples(series: &Table) -> Result<Vec<EndSample>, AnalysisError> {
+    let (t, u) = (series.col("t")?, series.col("u_mean")?);
+    let (x1, y1) = (series.col("end1_x")?, series.col("end1_y")?);
+    let (x2, y2) = (series.col("end2_x")?, series.col("end2_y")?);
+    Ok((0..t.len())
+        .filter(|&i| x1[i].is_finite() && x2[i].is_finite())
+        .map(|i| EndSample {
+            t: t[i],
+            u: u[i],
+            end1: (x1[i], y1[i]),
+            end2: (x2[i], y2[i]),
+        })
+        .collect())
+}
+
+/// The first fiber's shape at the output time nearest to the start of each mode span and at
+/// the end (from `fiber.csv`; none if the file is missing).
+fn fiber_shapes(
+    path: &Path,
+    spans: &[ModeSpan],
+    t_last: f64,
+) -> Result<Vec<Series>, AnalysisError> {
+    if !path.is_file() {
+        return Ok(Vec::new());
+    }
+    let f = Table::read(path)?;
+    let (t, fib, x, y) = (f.col("t")?, f.col("fiber")?, f.col("x")?, f.col("y")?);
+    let mut times: Vec<f64> = t.to_vec();
+    times.dedup();
+    let nearest = |want: f64| {
+        times
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - want).abs().total_cmp(&(b - want).abs()))
+    };
+    let mut wanted: Vec<(String, f64)> = spans
+        .iter()
+        .map(|s| {
+            let name = serde_json::to_value(s.mode).expect("serialisable");
+            (name.as_str().unwrap_or("mode").to_string(), s.t_start)
+        })
+        .collect();
+    wanted.push(("end of run".to_string(), t_last));
+    let mut out: Vec<Series> = Vec::new();
+    for (label, want) in wanted {
+        let Some(at) = nearest(want) else { continue };
+        if out
+            .iter()
+            .any(|s| s.name.ends_with(&format!("t = {at:.3} s")))
+        {
+            continue;
+        }
+        let pts: Vec<(f64, f64)> = (0..t.len())
+            .filter(|&i| t[i] == at && fib[i] == 0.0)
+            .map(|i| (x[i], y[i]))
+            .collect();
+        out.push(Series::new(
+            format!("{label}, t = {at:.3} s"),
+            pts,
+            Style::Line,
+        ));
+    }
+    Ok(out)
+}
+
+/// Merges the report into `summary.json` (its keys replace those of an earlier analysis;
+/// what the run wrote stays).
+fn write_summary(dir: &Path, report: &Report) -> Result<(), AnalysisError> {
+    let path = dir.join("summary.json");
+    let mut obj = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        .and_then(|v| v.as_object().cloned())
+        .unwrap_or_default();
+    let v = serde_json::to_value(report).expect("serialisable");
+    for (k, val) in v.as_object().expect("a struct").clone() {
+        obj.insert(k, val);
+    }
+    let text = serde_json::to_string_pretty(&serde_json::Value::Object(obj)).expect("json");
+    crate::output::write_atomic(&path, text.as_bytes())
+        .map_err(|e| AnalysisError::Write(format!("{}: {e}", path.display())))
+}

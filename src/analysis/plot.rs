@@ -1,0 +1,309 @@
+//! Figures as SVG (plotters), each written with the CSV of the points it shows.
+
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    Line,
+    Points,
+    Dashed,
+}
+
+/// One named series of (x, y) points.
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: Style,
+}
+
+impl Series {
+    pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>, style: Style) -> Self {
+        Self {
+            name: name.into(),
+            points: points
+                .into_iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect(),
+            style,
+        }
+    }
+}
+
+/// A figure: axes labels with units, optional log axes, series with a legend.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+    /// Equal scales on both axes (for shapes in the plane).
+    pub equal_axes: bool,
+}
+
+impl Figure {
+    pub fn new(title: &str, x_label: &str, y_label: &str) -> Self {
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            log_x: false,
+            log_y: false,
+            series: Vec::new(),
+            equal_axes: false,
+        }
+    }
+
+    pub fn log_log(mut self) -> Self {
+        self.log_x = true;
+        self.log_y = true;
+        self
+    }
+
+    pub fn with(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+
+    /// The plotted range of x and y (positive values only on log axes), padded by 5 %.
+    fn ranges(&self) -> Option<((f64, f64), (f64, f64))> {
+        let pts = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| (!self.log_x || p.0 > 0.0) && (!self.log_y || p.1 > 0.0));
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for p in pts {
+            x0 = x0.min(p.0);
+            x1 = x1.max(p.0);
+            y0 = y0.min(p.1);
+            y1 = y1.max(p.1);
+        }
+        if !(x0.is_finite() && y0.is_finite()) {
+            return None;
+        }
+        let pad = |a: f64, b: f64, log: bool| {
+            if log {
+                let (la, lb) = (a.ln(), b.ln());
+                let d = ((lb - la) * 0.05).max(0.05);
+                ((la - d).exp(), (lb + d).exp())
+            } else {
+                let d = ((b - a) * 0.05).max(a.abs().max(b.abs()) * 0.05).max(1e-12);
+                (a - d, b + d)
+            }
+        };
+        let (mut xr, mut yr) = (pad(x0, x1, self.log_x), pad(y0, y1, self.log_y));
+        if self.equal_axes {
+            let (wx, wy) = (xr.1 - xr.0, yr.1 - yr.0);
+            let w = wx.max(wy / 0.7);
+            let (cx, cy) = (0.5 * (xr.0 + xr.1), 0.5 * (yr.0 + yr.1));
+            xr = (cx - 0.5 * w, cx + 0.5 * w);
+            yr = (cy - 0.35 * w, cy + 0.35 * w);
+        }
+        Some((xr, yr))
+    }
+
+    /// Writes `<stem>.svg` and `<stem>.csv` (columns: series, x, y with the axis labels as
+    /// header) into `dir`.
+    pub fn write(&self, dir: &Path, stem: &str) -> Result<(), String> {
+        let mut csv = format!("series,{},{}\n", self.x_label, self.y_label);
+        for s in &self.series {
+            for p in &s.points {
+                csv.push_str(&format!("{},{:.9e},{:.9e}\n", s.name, p.0, p.1));
+            }
+        }
+        let csv_path = dir.join(format!("{stem}.csv"));
+        crate::output::write_atomic(&csv_path, csv.as_bytes())
+            .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+        let svg_path = dir.join(format!("{stem}.svg"));
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (860, 600)).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| e.to_string())?;
+            match self.ranges() {
+                None => {
+                    root.draw(&Text::new(
+                        format!("{}: no data", self.title),
+                        (40, 280),
+                        ("sans-serif", 22),
+                    ))
+                    .map_err(|e| e.to_string())?;
+                }
+                Some(((x0, x1), (y0, y1))) => match (self.log_x, self.log_y) {
+                    (false, false) => self.draw(&root, x0..x1, y0..y1)?,
+                    (true, true) => self.draw(
+                        &root,
+                        (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+                        (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)),
+                    )?,
+                    (true, false) => self.draw(
+                        &root,
+                        (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+                        y0..y1,
+                    )?,
+                    (false, true) => self.draw(
+                        &root,
+                        x0..x1,
+                        (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)),
+                    )?,
+                },
+            }
+            root.present().map_err(|e| e.to_string())?;
+        }
+        crate::output::write_atomic(&svg_path, svg.as_bytes())
+            .map_err(|e| format!("{}: {e}", svg_path.display()))
+    }
+
+    fn draw<X, Y>(
+        &self,
+        root: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+        xr: X,
+        yr: Y,
+    ) -> Result<(), String>
+    where
+        X: AsRangedCoord<Value = f64>,
+        Y: AsRangedCoord<Value = f64>,
+        X::CoordDescType: ValueFormatter<f64>,
+        Y::CoordDescType: ValueFormatter<f64>,
+    {
+        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 24))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(xr, yr)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .x_labels(10)
+            .y_labels(10)
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 18))
+            .draw()
+            .map_err(e)?;
+        for (k, s) in self.series.iter().enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            let pts = s.points.iter().copied();
+            let anno = match s.style {
+                Style::Line => chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(e)?,
+                Style::Dashed => chart
+                    .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
+                    .map_err(e)?,
+                Style::Points => chart
+                    .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
+                    .map_err(e)?,
+            };
+            anno.label(s.name.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+            });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 16))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e)?;
+        Ok(())
+    }
+}
+
+/// Ticks of a log axis over [a, b] (a > 0): 1, 2, 3, 5 and 7 times the powers of ten inside,
+/// thinned to at most about a dozen.
+fn log_ticks(a: f64, b: f64) -> Vec<f64> {
+    let within = |mantissas: &[f64]| -> Vec<f64> {
+        let mut out = Vec::new();
+        for k in a.log10().floor() as i32..=b.log10().ceil() as i32 {
+            for m in mantissas {
+                let v = m * 10f64.powi(k);
+                if v >= a && v <= b {
+                    out.push(v);
+                }
+            }
+        }
+        out
+    };
+    let all = within(&[1.0, 2.0, 3.0, 5.0, 7.0]);
+    if all.len() <= 12 {
+        return all;
+    }
+    let some = within(&[1.0, 3.0]);
+    if some.len() <= 12 {
+        some
+    } else {
+        within(&[1.0])
+    }
+}
+
+/// A tick label: plain decimals for moderate values, otherwise scientific.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e4).contains(&a) {
+        let digits = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        let s = format!("{v:.digits$}");
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        };
+        s
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_svg_and_csv_with_labels() {
+        let dir = std::env::temp_dir().join(format!("fibersph-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = Figure::new("drag", "u_mean [m/s]", "drag_x [N/m]")
+            .log_log()
+            .with(Series::new(
+                "data",
+                (1..50)
+                    .map(|i| (i as f64 * 0.1, (i as f64).powi(2)))
+                    .collect(),
+                Style::Points,
+            ))
+            .with(Series::new(
+                "fit",
+                vec![(0.1, 1.0), (4.9, 2401.0)],
+                Style::Dashed,
+            ));
+        f.write(&dir, "drag").unwrap();
+        let svg = std::fs::read_to_string(dir.join("drag.svg")).unwrap();
+        assert!(svg.contains("u_mean [m/s]") && svg.contains("drag_x [N/m]"));
+        assert!(
+            svg.contains("\nfit\n") && svg.contains("\ndata\n"),
+            "legend entries"
+        );
+        let csv = std::fs::read_to_string(dir.join("drag.csv")).unwrap();
+        assert!(csv.starts_with("series,u_mean [m/s],drag_x [N/m]\n"));
+        assert_eq!(csv.lines().count(), 1 + 49 + 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
