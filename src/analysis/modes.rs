@@ -31,7 +31,7 @@ impl Default for ModeCriteria {
     fn default() -> Self {
         Self {
             closed_gap: 0.1,
-            flap_amplitude: 0.1,
+            flap_amplitude: 0.2,
             bent: 0.05,
             symmetry: 0.1,
             window: 0.1,
