@@ -29,6 +29,7 @@ pub mod integrate;
 pub mod kernel;
 pub mod neighbors;
 pub mod output;
+pub mod paper;
 pub mod particles;
 pub mod run;
 pub mod sim;

@@ -104,6 +104,25 @@ enum Command {
         #[arg(long)]
         thickness: Option<f64>,
     },
+    /// The paper's study: its four cases in turn (resumable), then the figure set and
+    /// paper_comparison.md.
+    Paper {
+        /// dx = 2 mm and t_end = 1.2 s: a check in minutes instead of the paper's resolution.
+        #[arg(long)]
+        quick: bool,
+        /// Output directory (one folder per case, figures/, paper_comparison.md).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// End time of every case [s] (default: the cases' own 4 s, or 1.2 s with --quick).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Only (re)write the figures and the table from the runs already there.
+        #[arg(long)]
+        figures_only: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Run a validation case and compare it with its reference.
     Validate {
         #[command(subcommand)]
@@ -489,6 +508,64 @@ fn cmd_bench(
     Ok(0)
 }
 
+fn cmd_paper(
+    quick: bool,
+    out: Option<PathBuf>,
+    t_end: Option<f64>,
+    figures_only: bool,
+    threads: Option<usize>,
+) -> Result<i32> {
+    use fibersph::paper::{self, CaseState};
+    let out = out
+        .unwrap_or_else(|| PathBuf::from("runs").join(if quick { "paper-quick" } else { "paper" }));
+    let threads = set_threads(threads)?;
+    let set = paper::overrides(quick, t_end);
+    if !figures_only {
+        let interrupt = interrupt_flag();
+        for name in paper::CASES {
+            let dir = out.join(name);
+            let cfg = RunConfig {
+                out_dir: dir.clone(),
+                threads,
+                interrupt: Some(interrupt.clone()),
+            };
+            let state = paper::state_of(&dir);
+            eprintln!(
+                "{name}: {}",
+                match state {
+                    CaseState::Done => "finished earlier, kept",
+                    CaseState::Resume => "resuming from its checkpoint",
+                    CaseState::Fresh => "running",
+                }
+            );
+            let mut rep = Reporter::new();
+            let result = match state {
+                CaseState::Done => continue,
+                CaseState::Resume => run::resume(&cfg, &mut |p| rep.update(p)),
+                CaseState::Fresh => {
+                    let case = load(name, &set)?.case;
+                    run::run(&case, &cfg, &mut |p| rep.update(p))
+                }
+            };
+            rep.finish();
+            match result {
+                Ok(r) => eprintln!(
+                    "{name}: finished at t = {:.4} s, u_mean = {:.4} m/s ({:.0} s)",
+                    r.t, r.last.u_mean, r.wall_s
+                ),
+                // Interrupted or diverged: say so and stop (a rerun resumes).
+                Err(e) => return report(Err(e), &dir),
+            }
+        }
+    }
+    let files = paper::figures_and_table(&out, quick)?;
+    println!("paper study in {}:", out.display());
+    for f in files {
+        println!("  {}", f.display());
+    }
+    Ok(0)
+}
+
 fn cmd_analyze(
     dir: &Path,
     smoothing_length: f64,
@@ -655,6 +732,13 @@ fn main() {
             json,
         } => cmd_bench(steps, threads, repeat, set, case, from, json),
         Command::Validate { which } => cmd_validate(which),
+        Command::Paper {
+            quick,
+            out,
+            t_end,
+            figures_only,
+            threads,
+        } => cmd_paper(quick, out, t_end, figures_only, threads),
         Command::Analyze {
             dir,
             smoothing_length,

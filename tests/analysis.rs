@@ -127,3 +127,54 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--smoothing-length"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph paper --quick` on a very short end time: every case runs, the figure set and the
+/// comparison table are written, and a second call keeps the finished cases.
+#[test]
+fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
+    let dir = tmpdir("paper");
+    let run = || {
+        Command::new(env!("CARGO_BIN_EXE_fibersph"))
+            .args(["paper", "--quick", "--t-end", "0.004", "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap()
+    };
+    let out = run();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for case in fibersph::paper::CASES {
+        assert!(dir.join(case).join("series.csv").is_file(), "{case}");
+        let s = std::fs::read_to_string(dir.join(case).join("case.toml")).unwrap();
+        assert!(s.contains("dx = 0.002"), "quick resolution in {case}");
+    }
+    for fig in [
+        "fig02_u_mean",
+        "fig07_end_y",
+        "fig11_drag_loglog",
+        "fig12_drag_coefficient",
+    ] {
+        assert!(
+            dir.join("figures").join(format!("{fig}.svg")).is_file(),
+            "{fig}"
+        );
+        assert!(
+            dir.join("figures").join(format!("{fig}.csv")).is_file(),
+            "{fig}"
+        );
+    }
+    let table = std::fs::read_to_string(dir.join("paper_comparison.md")).unwrap();
+    assert!(
+        table.contains("| paper-flex-8.0 | 1 | 1.609 | not reached"),
+        "{table}"
+    );
+    assert!(table.contains("β below the breakpoint | 1.96"));
+    let again = run();
+    assert!(again.status.success());
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(err.matches("finished earlier, kept").count(), 4, "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
