@@ -288,6 +288,30 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
     save(f10, "fig10_drag")?;
     save(f11, "fig11_drag_loglog")?;
     save(f12, "fig12_drag_coefficient")?;
+    // Figs. 13-15: flow fields of the flexible fibers at the caption times reached.
+    for (fig_no, (name, pts)) in [13, 14, 15].into_iter().zip(CAPTIONS) {
+        let Some(r) = runs.iter().find(|r| r.name == name) else {
+            continue;
+        };
+        let dir = out.join(name);
+        let snaps = analysis::fluid_snapshots(&dir);
+        for &(t, _) in pts {
+            let Some((ts, file)) = snaps
+                .iter()
+                .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+            else {
+                continue;
+            };
+            if (ts - t).abs() > 0.03 {
+                continue;
+            }
+            let fig = analysis::flow_field(&dir, &r.case, *ts, file)?;
+            save(
+                fig,
+                &format!("fig{fig_no}_{name}_t{t:.2}").replace('.', "_"),
+            )?;
+        }
+    }
     // Fig. 6 and the per-case figures stay in each case's figures/ folder.
     let table = comparison(&runs, quick);
     let path = out.join("paper_comparison.md");

@@ -164,8 +164,16 @@ impl Writers {
             v.write(sim.time(), &vtk::fibers_vtp(sim.fibers(), &sim.particles))
                 .map_err(|e| Error::io(dir.join("vtk"), e))?;
         }
+        let vorticity = sim.vorticity();
         self.fluid_vtk
-            .write(sim.time(), &vtk::particles_vtp(&sim.particles, Kind::Fluid))
+            .write(
+                sim.time(),
+                &vtk::particles_vtp_with(
+                    &sim.particles,
+                    Kind::Fluid,
+                    &[("vorticity", vorticity.as_slice())],
+                ),
+            )
             .map_err(|e| Error::io(dir.join("vtk"), e))
     }
 }

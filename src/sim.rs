@@ -440,6 +440,23 @@ impl Simulation {
         self.times
     }
 
+    /// The SPH vorticity ω_z [1/s] of every particle in storage order (zero without fluid).
+    pub fn vorticity(&self) -> Vec<f64> {
+        let mut w = Vec::new();
+        if self.case.fluid.enabled {
+            rates::compute_vorticity(
+                &self.model,
+                &self.pairs,
+                &self.particles,
+                self.case.domain.length,
+                &mut w,
+            );
+        } else {
+            w.resize(self.particles.len(), 0.0);
+        }
+        w
+    }
+
     /// Pairs in the current pair list (real partners and images; a diagnostic).
     pub fn pairs_listed(&self) -> usize {
         self.pairs.total()

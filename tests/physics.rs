@@ -347,3 +347,61 @@ fn porous_layer_damps_vertical_velocity_inside_only() {
     }
     assert_eq!(inside, 50 * 20);
 }
+
+/// The SPH vorticity of the output: ω = −γκ for the shear u = γ y and 2Ωκ for the rigid
+/// rotation u = Ω (−(y − y0), x − x0), in the interior of a lattice, where κ is the SPH
+/// gradient of a linear field on that lattice, −Σ_b V_b x_ab² F(r_ab) (≈ 1; with h = dx the
+/// discrete sum is about 1 % off, a property of the discretisation, checked separately).
+#[test]
+fn vorticity_of_shear_and_rotation() {
+    let case = builtin("channel", &["body_force.g_x=0.0", "domain.dx=2e-3"]);
+    let dx = case.domain.dx;
+    let kernel = fibersph::kernel::CubicSpline::new(case.h());
+    let mut kappa = 0.0;
+    for j in -3i32..=3 {
+        for i in -3i32..=3 {
+            let (x, y) = (i as f64 * dx, j as f64 * dx);
+            let r = x.hypot(y);
+            if r > 0.0 {
+                kappa -= dx * dx * x * x * kernel.grad_factor(r);
+            }
+        }
+    }
+    assert!(
+        (kappa - 1.0).abs() < 0.02,
+        "lattice gradient factor {kappa}"
+    );
+    let (gamma, omega, x0, y0) = (3.0, 5.0, 0.2, 0.045);
+    for (which, expect) in [("shear", -gamma * kappa), ("rotation", 2.0 * omega * kappa)] {
+        let mut p = Particles::default();
+        for j in 0..45 {
+            for i in 0..200 {
+                let (x, y) = ((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                p.push(Kind::Fluid, x, y, 1000.0 * dx * dx, 1000.0, 1.0);
+                let n = p.len() - 1;
+                (p.vx[n], p.vy[n]) = if which == "shear" {
+                    (gamma * y, 0.0)
+                } else {
+                    (-omega * (y - y0), omega * (x - x0))
+                };
+            }
+        }
+        let sim = Simulation::from_particles(&case, p);
+        let w = sim.vorticity();
+        let p = &sim.particles;
+        let mut checked = 0;
+        for (i, wi) in w.iter().enumerate() {
+            let interior = (p.y[i] - y0).abs() < 0.02 && (p.x[i] - x0).abs() < 0.1;
+            if interior {
+                assert!(
+                    (wi - expect).abs() < 1e-9 * expect.abs(),
+                    "{which}: ω = {wi} at ({}, {}), expected {expect}",
+                    p.x[i],
+                    p.y[i]
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+    }
+}

@@ -353,9 +353,185 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         }
         report.drag = Some(analysis);
     }
+    // Flow fields: the last snapshot and the one nearest to the middle of the run.
+    let snaps = fluid_snapshots(dir);
+    let mut chosen: Vec<usize> = Vec::new();
+    if let Some(last) = snaps.len().checked_sub(1) {
+        let mid_t = 0.5 * snaps[last].0;
+        let mid = (0..snaps.len())
+            .min_by(|&a, &b| {
+                (snaps[a].0 - mid_t)
+                    .abs()
+                    .total_cmp(&(snaps[b].0 - mid_t).abs())
+            })
+            .unwrap_or(last);
+        if mid != last && snaps[mid].0 > 0.0 {
+            chosen.push(mid);
+        }
+        chosen.push(last);
+    }
+    for k in chosen {
+        let (ts, file) = &snaps[k];
+        // A snapshot from an older build without vorticity is skipped.
+        match flow_field(dir, &case, *ts, file) {
+            Ok(f) => save(f, &format!("flow_field_t{:.3}", ts).replace('.', "_"))?,
+            Err(AnalysisError::Column(..)) => {}
+            Err(e) => return Err(e),
+        }
+    }
     report.figures = figures;
     write_summary(dir, &report)?;
     Ok(report)
+}
+
+/// The fluid snapshots of a run, (t [s], file), from `vtk/fluid.pvd` (empty if none).
+pub fn fluid_snapshots(dir: &Path) -> Vec<(f64, PathBuf)> {
+    let Ok(text) = std::fs::read_to_string(dir.join("vtk").join("fluid.pvd")) else {
+        return Vec::new();
+    };
+    text.lines()
+        .filter_map(|l| {
+            let field = |key: &str| l.split(&format!("{key}=\"")).nth(1)?.split('"').next();
+            let t: f64 = field("timestep")?.parse().ok()?;
+            Some((t, dir.join("vtk").join(field("file")?)))
+        })
+        .collect()
+}
+
+/// The flow field of snapshot `file` at time `t` (the paper's Figs. 13–15): the SPH
+/// vorticity of the fluid particles averaged over square bins of 1.5 dx and then over each
+/// bin's 3 × 3 neighbourhood (the particle values carry particle-scale noise that hides the
+/// vortices), in seven colour classes (the legend
+/// is the colour scale, set by the 95th percentile of |ω| away from the wall layers), the
+/// first fiber drawn on top from `fiber.csv` at the nearest time.
+pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure, AnalysisError> {
+    let d = crate::output::vtk::read_vtp(file)
+        .map_err(|e| AnalysisError::Read(file.to_path_buf(), e))?;
+    let (_, pts) = d
+        .get("Points")
+        .ok_or_else(|| AnalysisError::Column(file.to_path_buf(), "Points".into()))?;
+    let (_, w) = d
+        .get("vorticity")
+        .ok_or_else(|| AnalysisError::Column(file.to_path_buf(), "vorticity".into()))?;
+    let h = case.domain.height;
+    let xc = case
+        .fiber
+        .first()
+        .map_or(0.5 * case.domain.length, |f| f.center[0]);
+    // A window 1.6 channel heights long from just upstream of the fiber.
+    let (x0, x1) = (xc - 0.35 * h, xc + 1.25 * h);
+    let side = 1.5 * case.domain.dx;
+    let (nx, ny) = (
+        ((x1 - x0) / side).ceil() as usize,
+        (h / side).ceil() as usize,
+    );
+    let mut sum = vec![0.0; nx * ny];
+    let mut cnt = vec![0usize; nx * ny];
+    let period = case.domain.length;
+    for i in 0..w.len() {
+        let (mut x, y) = (pts[3 * i], pts[3 * i + 1]);
+        if x < x0 {
+            x += period;
+        }
+        if !((x0..x1).contains(&x) && (0.0..h).contains(&y) && w[i].is_finite()) {
+            continue;
+        }
+        let (ix, iy) = (
+            ((x - x0) / side) as usize,
+            ((y / side) as usize).min(ny - 1),
+        );
+        sum[iy * nx + ix.min(nx - 1)] += w[i];
+        cnt[iy * nx + ix.min(nx - 1)] += 1;
+    }
+    // One 3 × 3 box filter over the bins (particle-weighted): structures of a few dx show,
+    // particle-scale noise does not.
+    let cells: Vec<(f64, f64, f64)> = (0..nx * ny)
+        .filter(|&k| cnt[k] > 0)
+        .map(|k| {
+            let (ix, iy) = (k % nx, k / nx);
+            let (mut s, mut c) = (0.0, 0usize);
+            for jy in iy.saturating_sub(1)..=(iy + 1).min(ny - 1) {
+                for jx in ix.saturating_sub(1)..=(ix + 1).min(nx - 1) {
+                    s += sum[jy * nx + jx];
+                    c += cnt[jy * nx + jx];
+                }
+            }
+            (
+                x0 + (ix as f64 + 0.5) * side,
+                (iy as f64 + 0.5) * side,
+                s / c as f64,
+            )
+        })
+        .collect();
+    let layer = 3.0 * case.domain.dx;
+    let mut mags: Vec<f64> = cells
+        .iter()
+        .filter(|c| c.1 > layer && c.1 < h - layer)
+        .map(|c| c.2.abs())
+        .collect();
+    mags.sort_by(f64::total_cmp);
+    let scale = mags
+        .get(((mags.len() as f64) * 0.95) as usize)
+        .copied()
+        .filter(|s| *s > 0.0)
+        .unwrap_or(1.0);
+    let edges = [
+        -5.0 / 7.0,
+        -3.0 / 7.0,
+        -1.0 / 7.0,
+        1.0 / 7.0,
+        3.0 / 7.0,
+        5.0 / 7.0,
+    ];
+    let mut classes: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 7];
+    for c in &cells {
+        let k = edges.iter().filter(|&&e| c.2 / scale >= e).count();
+        classes[k].push((c.0, c.1));
+    }
+    let mut fig = Figure::new(
+        &format!("Vorticity, t = {t:.3} s (Figs. 13-15)"),
+        "x [m]",
+        "y [m]",
+    );
+    fig.limits = Some(((x0, x1), (0.0, h)));
+    fig.legend_upper_right = true;
+    for (k, c) in classes.into_iter().enumerate() {
+        let lo = if k == 0 {
+            f64::NEG_INFINITY
+        } else {
+            edges[k - 1] * scale
+        };
+        let hi = if k == 6 {
+            f64::INFINITY
+        } else {
+            edges[k] * scale
+        };
+        fig = fig.with(
+            Series::new(
+                format!("ω in [{lo:.0}, {hi:.0}) 1/s"),
+                c,
+                Style::Cells(side),
+            )
+            .colored(plot::diverging((k as f64 - 3.0) / 3.0)),
+        );
+    }
+    let fiber_path = dir.join("fiber.csv");
+    if fiber_path.is_file() {
+        let f = Table::read(&fiber_path)?;
+        let (ft, fb, fx, fy) = (f.col("t")?, f.col("fiber")?, f.col("x")?, f.col("y")?);
+        if let Some(at) = ft
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - t).abs().total_cmp(&(b - t).abs()))
+        {
+            let line: Vec<(f64, f64)> = (0..ft.len())
+                .filter(|&i| ft[i] == at && fb[i] == 0.0)
+                .map(|i| (fx[i], fy[i]))
+                .collect();
+            fig = fig.with(Series::new("fiber", line, Style::Line).colored((0, 0, 0)));
+        }
+    }
+    Ok(fig)
 }
 
 fn zip(a: &[f64], b: &[f64]) -> Vec<(f64, f64)> {

@@ -5,10 +5,14 @@ use plotters::prelude::*;
 use std::path::Path;
 
 /// How a series is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Style {
     Line,
     Points,
+    /// Small points, for particle fields.
+    Dots,
+    /// Filled squares of the given side [in x units] centred on the points (binned fields).
+    Cells(f64),
     Dashed,
 }
 
@@ -18,6 +22,8 @@ pub struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
     pub style: Style,
+    /// A fixed colour (RGB); by default the palette's colour for the series' position.
+    pub color: Option<(u8, u8, u8)>,
 }
 
 impl Series {
@@ -29,7 +35,34 @@ impl Series {
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
                 .collect(),
             style,
+            color: None,
         }
+    }
+
+    /// The series drawn in colour `rgb`.
+    pub fn colored(mut self, rgb: (u8, u8, u8)) -> Self {
+        self.color = Some(rgb);
+        self
+    }
+}
+
+/// A blue–white–red colour for `v` in [−1, 1] (clamped): negative blue, positive red.
+pub fn diverging(v: f64) -> (u8, u8, u8) {
+    let v = v.clamp(-1.0, 1.0);
+    let mix = |a: f64, b: f64, t: f64| (a + (b - a) * t).round() as u8;
+    if v < 0.0 {
+        let t = -v;
+        (
+            mix(255.0, 33.0, t),
+            mix(255.0, 102.0, t),
+            mix(255.0, 172.0, t),
+        )
+    } else {
+        (
+            mix(255.0, 178.0, v),
+            mix(255.0, 24.0, v),
+            mix(255.0, 43.0, v),
+        )
     }
 }
 
@@ -44,6 +77,10 @@ pub struct Figure {
     pub series: Vec<Series>,
     /// Equal scales on both axes (for shapes in the plane).
     pub equal_axes: bool,
+    /// Fixed plotted ranges (x, y) instead of the data's.
+    pub limits: Option<((f64, f64), (f64, f64))>,
+    /// The legend in the upper right corner instead of the upper left.
+    pub legend_upper_right: bool,
 }
 
 impl Figure {
@@ -56,6 +93,8 @@ impl Figure {
             log_y: false,
             series: Vec::new(),
             equal_axes: false,
+            limits: None,
+            legend_upper_right: false,
         }
     }
 
@@ -72,6 +111,9 @@ impl Figure {
 
     /// The plotted range of x and y (positive values only on log axes), padded by 5 %.
     fn ranges(&self) -> Option<((f64, f64), (f64, f64))> {
+        if self.limits.is_some() {
+            return self.limits;
+        }
         let pts = self
             .series
             .iter()
@@ -197,7 +239,10 @@ impl Figure {
             .draw()
             .map_err(e)?;
         for (k, s) in self.series.iter().enumerate() {
-            let color = Palette99::pick(k).to_rgba();
+            let color = match s.color {
+                Some((r, g, b)) => RGBColor(r, g, b).to_rgba(),
+                None => Palette99::pick(k).to_rgba(),
+            };
             let pts = s.points.iter().copied();
             let anno = match s.style {
                 Style::Line => chart
@@ -209,6 +254,15 @@ impl Figure {
                 Style::Points => chart
                     .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
                     .map_err(e)?,
+                Style::Dots => chart
+                    .draw_series(pts.map(|p| Circle::new(p, 1, color.filled())))
+                    .map_err(e)?,
+                Style::Cells(side) => chart
+                    .draw_series(pts.map(|p| {
+                        let h = 0.5 * side;
+                        Rectangle::new([(p.0 - h, p.1 - h), (p.0 + h, p.1 + h)], color.filled())
+                    }))
+                    .map_err(e)?,
             };
             anno.label(s.name.clone()).legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
@@ -216,7 +270,11 @@ impl Figure {
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(if self.legend_upper_right {
+                SeriesLabelPosition::UpperRight
+            } else {
+                SeriesLabelPosition::UpperLeft
+            })
             .label_font(("sans-serif", 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)

@@ -169,6 +169,56 @@ pub fn compute_density_rates(
     });
 }
 
+/// The SPH vorticity ω_z = ∂v/∂x − ∂u/∂y [1/s] of every particle into `out` (zero for walls):
+/// ω_a = Σ_b (m_b/ρ_b) [(v_b − v_a) ∂W_ab/∂x_a − (u_b − u_a) ∂W_ab/∂y_a], over the same pairs
+/// as the fluid, with mirror images (no-slip velocity −u) at mirror walls. A diagnostic for the
+/// output (the paper's Figs. 13–15 show the vortices); it does not enter the dynamics.
+pub fn compute_vorticity(
+    m: &FluidModel,
+    pairs: &PairBands,
+    p: &Particles,
+    length: f64,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    out.resize(p.len(), 0.0);
+    let mut none = vec![(); pairs.len()];
+    let (x, y, vx, vy) = (&p.x, &p.y, &p.vx, &p.vy);
+    let volume = |i: usize| p.mass[i] * p.inv_rho[i];
+    pairs.sweep(out, &mut none, |band: &Band, w: &mut Window<f64>| {
+        for a in band.start..band.end {
+            let mut acc = 0.0;
+            for &e in band.partners(a) {
+                let b = (e & INDEX) as usize;
+                let dx = min_image(x[a] - x[b], length);
+                let dy = y[a] - y[b];
+                let r = (dx * dx + dy * dy).max(1e-300).sqrt();
+                let f = m.kernel.dw_dr(r) / r;
+                // The bracket is the same for a and for b (both factors change sign).
+                let c = ((vy[b] - vy[a]) * dx - (vx[b] - vx[a]) * dy) * f;
+                acc += volume(b) * c;
+                w[b] += volume(a) * c;
+            }
+            if let Some(walls) = &m.mirror {
+                for &e in band.images(a) {
+                    let b = (e & INDEX) as usize;
+                    let dx = min_image(x[a] - x[b], length);
+                    let dy = y[a] - (2.0 * wall_y(e, walls) - y[b]);
+                    let r = (dx * dx + dy * dy).max(1e-300).sqrt();
+                    let f = m.kernel.dw_dr(r) / r;
+                    acc += volume(b) * ((-vy[b] - vy[a]) * dx - (-vx[b] - vx[a]) * dy) * f;
+                }
+            }
+            w[a] += acc;
+        }
+    });
+    for (o, k) in out.iter_mut().zip(&p.kind) {
+        if *k == Kind::Wall {
+            *o = 0.0;
+        }
+    }
+}
+
 /// The forces whose time averages `series.csv` reports: the fluid force on the fibers and on
 /// the walls [N per m of depth].
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -24,6 +24,68 @@ enum Array<'a> {
     },
 }
 
+/// Points and Float64 point arrays of a `.vtp` written by this module (inline base64 binary
+/// with a UInt64 header), by name; "Points" holds x, y, z per point.
+#[derive(Debug, Clone, Default)]
+pub struct VtpData {
+    pub arrays: std::collections::HashMap<String, (usize, Vec<f64>)>,
+}
+
+impl VtpData {
+    /// The array `name` with `comps` components per point, if present.
+    pub fn get(&self, name: &str) -> Option<(usize, &[f64])> {
+        self.arrays.get(name).map(|(c, v)| (*c, v.as_slice()))
+    }
+}
+
+/// Reads the Float64 arrays of a `.vtp` file written by [`VtkSeries`] (not a general VTK
+/// reader).
+pub fn read_vtp(path: &Path) -> Result<VtpData, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bad = |what: &str| format!("{}: {what}", path.display());
+    let mut out = VtpData::default();
+    let mut rest = text.as_str();
+    while let Some(start) = rest.find("<DataArray ") {
+        rest = &rest[start..];
+        let head_end = rest
+            .find('>')
+            .ok_or_else(|| bad("unterminated DataArray"))?;
+        let head = &rest[..head_end];
+        let body_end = rest
+            .find("</DataArray>")
+            .ok_or_else(|| bad("unterminated DataArray"))?;
+        let body = rest[head_end + 1..body_end].trim();
+        let attr = |key: &str| {
+            head.split(&format!("{key}=\""))
+                .nth(1)
+                .and_then(|s| s.split('"').next())
+        };
+        if attr("type") == Some("Float64") {
+            let name = attr("Name").ok_or_else(|| bad("DataArray without Name"))?;
+            let comps: usize = attr("NumberOfComponents")
+                .and_then(|c| c.parse().ok())
+                .unwrap_or(1);
+            let bytes = base64::engine::general_purpose::STANDARD
+                .decode(body)
+                .map_err(|e| bad(&format!("array {name}: {e}")))?;
+            if bytes.len() < 8 {
+                return Err(bad(&format!("array {name}: no header")));
+            }
+            let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
+            if bytes.len() < 8 + n || n % 8 != 0 {
+                return Err(bad(&format!("array {name}: truncated")));
+            }
+            let values = bytes[8..8 + n]
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+                .collect();
+            out.arrays.insert(name.to_string(), (comps, values));
+        }
+        rest = &rest[body_end + "</DataArray>".len()..];
+    }
+    Ok(out)
+}
+
 fn encode(bytes: &[u8]) -> String {
     let mut buf = Vec::with_capacity(bytes.len() + 8);
     buf.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
@@ -131,7 +193,13 @@ fn indices_by_id(p: &Particles, kind: Kind) -> Vec<usize> {
 
 /// The `.vtp` text of the particles of `kind`.
 pub fn particles_vtp(p: &Particles, kind: Kind) -> String {
-    subset_vtp(p, indices_by_id(p, kind))
+    subset_vtp(p, indices_by_id(p, kind), &[])
+}
+
+/// The `.vtp` text of the particles of `kind` with further per-particle scalars (`values` in
+/// storage order, one entry per particle), e.g. the vorticity.
+pub fn particles_vtp_with(p: &Particles, kind: Kind, extra: &[(&str, &[f64])]) -> String {
+    subset_vtp(p, indices_by_id(p, kind), extra)
 }
 
 /// The `.vtp` text of the particles of every kind within `radius` [m] of `(x, y)` (minimum
@@ -147,10 +215,10 @@ pub fn neighbourhood_vtp(p: &Particles, x: f64, y: f64, radius: f64, length: f64
         })
         .collect();
     idx.sort_unstable_by_key(|&i| p.id[i]);
-    subset_vtp(p, idx)
+    subset_vtp(p, idx, &[])
 }
 
-fn subset_vtp(p: &Particles, idx: Vec<usize>) -> String {
+fn subset_vtp(p: &Particles, idx: Vec<usize>, extra: &[(&str, &[f64])]) -> String {
     let xy: Vec<(f64, f64)> = idx.iter().map(|&i| (p.x[i], p.y[i])).collect();
     let arrays = [
         Array::F64 {
@@ -182,6 +250,14 @@ fn subset_vtp(p: &Particles, idx: Vec<usize>) -> String {
             data: idx.iter().map(|&i| p.kind[i] as u8).collect(),
         },
     ];
+    let mut arrays = Vec::from(arrays);
+    for (name, values) in extra {
+        arrays.push(Array::F64 {
+            name,
+            comps: 1,
+            data: idx.iter().map(|&i| values[i]).collect(),
+        });
+    }
     polydata(&xy, &arrays, None)
 }
 
@@ -315,6 +391,25 @@ mod tests {
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
             .collect();
         assert_eq!(v, vec![0.1, 0.2, 0.0, 0.5, 0.6, 0.0]);
+    }
+
+    #[test]
+    fn extra_arrays_are_written_and_read_back() {
+        let mut p = Particles::default();
+        for i in 0..5 {
+            p.push(Kind::Fluid, 0.1 * i as f64, 0.2, 1.0, 1000.0, 1.0);
+        }
+        let w: Vec<f64> = (0..5).map(|i| i as f64 * 1.5 - 2.0).collect();
+        let text = particles_vtp_with(&p, Kind::Fluid, &[("vorticity", &w)]);
+        let dir = std::env::temp_dir().join(format!("fibersph-vtp-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.vtp");
+        std::fs::write(&path, text).unwrap();
+        let d = read_vtp(&path).unwrap();
+        assert_eq!(d.get("vorticity").unwrap(), (1, w.as_slice()));
+        let (c, pts) = d.get("Points").unwrap();
+        assert_eq!((c, pts.len(), pts[3]), (3, 15, 0.1));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
