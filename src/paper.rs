@@ -509,8 +509,9 @@ fn comparison(runs: &[CaseRun], quick: bool) -> String {
     }
     let _ = writeln!(
         s,
-        "\nFigures: `figures/` (fig02, fig07–fig12, SVG with the CSV of each); per case: \
-         `<case>/figures/` (fiber shapes of Fig. 6, smoothing, fits)."
+        "\nFigures: `figures/` (fig02, fig07–fig12, and the vorticity fields fig13–fig15 at \
+         the caption times reached; SVG with the CSV of each); per case: `<case>/figures/` \
+         (fiber shapes of Fig. 6, smoothing, fits, lift, flow fields)."
     );
     s
 }
