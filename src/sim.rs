@@ -457,6 +457,33 @@ impl Simulation {
         w
     }
 
+    /// Runs the two pair loops of a step (Eq. 9 density pass, Eqs. 12–13 momentum pass) at the
+    /// current state without advancing it: for micro benchmarks and profiling (`benches/`).
+    pub fn pair_passes(&mut self) {
+        if !self.case.fluid.enabled {
+            return;
+        }
+        let length = self.case.domain.length;
+        rates::compute_density_rates(
+            &self.model,
+            &self.pairs,
+            &self.particles,
+            length,
+            0.5 * self.dt,
+            &mut self.density_rates,
+        );
+        let g = self.body_force(self.t);
+        self.forces_now = rates::compute_rates(
+            &self.model,
+            &self.pairs,
+            &self.particles,
+            length,
+            g,
+            &mut self.rates,
+            &mut self.band_forces,
+        );
+    }
+
     /// Pairs in the current pair list (real partners and images; a diagnostic).
     pub fn pairs_listed(&self) -> usize {
         self.pairs.total()
