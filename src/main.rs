@@ -180,7 +180,8 @@ impl Drop for LogWriter {
 
 fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_env("FIBERSPH_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+        // The SVG renderer of the PNG figures logs every glyph it cannot place: errors only.
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,usvg=error,resvg=error"));
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_target(false)
@@ -637,7 +638,7 @@ fn cmd_analyze(
         );
     }
     println!(
-        "  wrote {}/summary.json and {} figures in {}/figures/ (SVG + CSV)",
+        "  wrote {}/summary.json and {} figures in {}/figures/ (SVG, PNG, and the CSV of each)",
         dir.display(),
         r.figures.len(),
         dir.display()

@@ -155,8 +155,8 @@ impl Figure {
         Some((xr, yr))
     }
 
-    /// Writes `<stem>.svg` and `<stem>.csv` (columns: series, x, y with the axis labels as
-    /// header) into `dir`.
+    /// Writes `<stem>.svg`, `<stem>.png` (where the system has fonts) and `<stem>.csv`
+    /// (columns: series, x, y with the axis labels as header) into `dir`.
     pub fn write(&self, dir: &Path, stem: &str) -> Result<(), String> {
         let mut csv = format!("series,{},{}\n", self.x_label, self.y_label);
         for s in &self.series {
@@ -203,7 +203,13 @@ impl Figure {
             root.present().map_err(|e| e.to_string())?;
         }
         crate::output::write_atomic(&svg_path, svg.as_bytes())
-            .map_err(|e| format!("{}: {e}", svg_path.display()))
+            .map_err(|e| format!("{}: {e}", svg_path.display()))?;
+        let png_path = dir.join(format!("{stem}.png"));
+        match svg_to_png(&svg).map_err(|e| format!("{}: {e}", png_path.display()))? {
+            Some(png) => crate::output::write_atomic(&png_path, &png)
+                .map_err(|e| format!("{}: {e}", png_path.display())),
+            None => Ok(()),
+        }
     }
 
     fn draw<X, Y>(
@@ -284,6 +290,68 @@ impl Figure {
     }
 }
 
+/// The system fonts for the PNG figures, with a sans-serif family chosen (None if the system
+/// has no fonts: the PNGs are then not written, the SVGs are complete anyway).
+fn fonts() -> Option<std::sync::Arc<resvg::usvg::fontdb::Database>> {
+    use std::sync::{Arc, OnceLock};
+    static FONTS: OnceLock<Option<Arc<resvg::usvg::fontdb::Database>>> = OnceLock::new();
+    FONTS
+        .get_or_init(|| {
+            let mut db = resvg::usvg::fontdb::Database::new();
+            db.load_system_fonts();
+            let families: Vec<String> = db
+                .faces()
+                .flat_map(|f| f.families.iter().map(|(name, _)| name.clone()))
+                .collect();
+            let sans = ["DejaVu Sans", "Liberation Sans", "Arial", "Helvetica"]
+                .iter()
+                .map(|s| s.to_string())
+                .find(|want| families.contains(want))
+                .or_else(|| families.iter().find(|f| f.contains("Sans")).cloned())
+                .or_else(|| families.first().cloned());
+            match sans {
+                Some(name) => {
+                    db.set_sans_serif_family(name);
+                    Some(Arc::new(db))
+                }
+                None => {
+                    tracing::warn!("no system fonts found: figures are written as SVG only");
+                    None
+                }
+            }
+        })
+        .clone()
+}
+
+/// The PNG (at 1.5× the SVG's size) of an SVG figure, text set in the system's sans-serif
+/// font; None if the system has no fonts.
+pub fn svg_to_png(svg: &str) -> Result<Option<Vec<u8>>, String> {
+    use resvg::{tiny_skia, usvg};
+    let Some(fonts) = fonts() else {
+        return Ok(None);
+    };
+    let opt = usvg::Options {
+        fontdb: fonts,
+        ..Default::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| e.to_string())?;
+    let scale = 1.5;
+    let size = tree
+        .size()
+        .to_int_size()
+        .scale_by(scale)
+        .ok_or("empty figure")?;
+    let mut pixmap =
+        tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("figure too large")?;
+    pixmap.fill(tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        tiny_skia::Transform::from_scale(scale, scale),
+        &mut pixmap.as_mut(),
+    );
+    pixmap.encode_png().map(Some).map_err(|e| e.to_string())
+}
+
 /// Ticks of a log axis over [a, b] (a > 0): 1, 2, 3, 5 and 7 times the powers of ten inside,
 /// thinned to at most about a dozen.
 fn log_ticks(a: f64, b: f64) -> Vec<f64> {
@@ -359,6 +427,11 @@ mod tests {
             svg.contains("\nfit\n") && svg.contains("\ndata\n"),
             "legend entries"
         );
+        // PNG where the system has fonts (the project's machines do).
+        if super::fonts().is_some() {
+            let png = std::fs::read(dir.join("drag.png")).unwrap();
+            assert_eq!(&png[1..4], b"PNG");
+        }
         let csv = std::fs::read_to_string(dir.join("drag.csv")).unwrap();
         assert!(csv.starts_with("series,u_mean [m/s],drag_x [N/m]\n"));
         assert_eq!(csv.lines().count(), 1 + 49 + 2);
