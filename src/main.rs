@@ -181,7 +181,9 @@ impl Drop for LogWriter {
 fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_env("FIBERSPH_LOG")
         // The SVG renderer of the PNG figures logs every glyph it cannot place: errors only.
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,usvg=error,resvg=error"));
+        .unwrap_or_else(|_| {
+            tracing_subscriber::EnvFilter::new("info,usvg=error,resvg=error,tiny_skia=error")
+        });
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_target(false)

@@ -175,6 +175,27 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         }
     }
     save(f2, "fig02_u_mean")?;
+    // Fig. 6: shapes of each flexible fiber at each mode change and at the end.
+    for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
+        let shapes = analysis::fiber_shapes(
+            &out.join(&r.name).join("fiber.csv"),
+            &r.report.modes,
+            r.report.t_last,
+        )?;
+        if shapes.is_empty() {
+            continue;
+        }
+        let mut f = Figure::new(
+            &format!("Fiber shapes, {} (Fig. 6)", r.name),
+            "x [m]",
+            "y [m]",
+        );
+        f.equal_axes = true;
+        for s in shapes {
+            f = f.with(s);
+        }
+        save(f, &format!("fig06_{}", r.name).replace('.', "_"))?;
+    }
     // Fig. 7: end-point y against u for the flexible fibers.
     let mut f7 = Figure::new(
         "End-point y against velocity (Fig. 7)",
@@ -509,7 +530,7 @@ fn comparison(runs: &[CaseRun], quick: bool) -> String {
     }
     let _ = writeln!(
         s,
-        "\nFigures: `figures/` (fig02, fig07–fig12, and the vorticity fields fig13–fig15 at \
+        "\nFigures: `figures/` (fig02, fig06 shapes, fig07–fig12, and the vorticity fields fig13–fig15 at \
          the caption times reached; SVG with the CSV of each); per case: `<case>/figures/` \
          (fiber shapes of Fig. 6, smoothing, fits, lift, flow fields)."
     );

@@ -629,7 +629,7 @@ fn end_samples(series: &Table) -> Result<Vec<EndSample>, AnalysisError> {
 
 /// The first fiber's shape at the output time nearest to the start of each mode span and at
 /// the end (from `fiber.csv`; none if the file is missing).
-fn fiber_shapes(
+pub fn fiber_shapes(
     path: &Path,
     spans: &[ModeSpan],
     t_last: f64,
