@@ -239,7 +239,7 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
     let mut f9 = Figure::new(
         "Drag per unit profile length, converted by Eq. 28 (Fig. 9)",
         "u_mean [m/s]",
-        "D* / L_y [N/m²]",
+        "D* / L_y [N/m] (D* = D δ/δ0 [N], the drag on a film of thickness δ)",
     );
     for r in runs
         .iter()

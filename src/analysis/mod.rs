@@ -277,7 +277,10 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
             Figure::new(
                 "Drag per unit profile length, converted (Fig. 9, Eq. 28)",
                 "u_mean [m/s]",
-                &format!("D* / L_y [N/m²] (δ = {:.1} µm)", analysis.thickness * 1e6),
+                &format!(
+                    "D* / L_y [N/m] (D* = D δ/δ0 [N], δ = {:.1} µm)",
+                    analysis.thickness * 1e6
+                ),
             )
             .with(Series::new(
                 &case.name,
@@ -402,8 +405,9 @@ pub fn fluid_snapshots(dir: &Path) -> Vec<(f64, PathBuf)> {
 /// vorticity of the fluid particles averaged over square bins of 1.5 dx and then over each
 /// bin's 3 × 3 neighbourhood (the particle values carry particle-scale noise that hides the
 /// vortices), in seven colour classes (the legend
-/// is the colour scale, set by the 95th percentile of |ω| away from the wall layers), the
-/// first fiber drawn on top from `fiber.csv` at the nearest time.
+/// is the colour scale, set by the 95th percentile of |ω| away from the wall layers), arrows
+/// of the velocity relative to the mean flow, and the first fiber drawn on top from
+/// `fiber.csv` at the nearest time.
 pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure, AnalysisError> {
     let d = crate::output::vtk::read_vtp(file)
         .map_err(|e| AnalysisError::Read(file.to_path_buf(), e))?;
@@ -425,8 +429,13 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
         ((x1 - x0) / side).ceil() as usize,
         (h / side).ceil() as usize,
     );
+    let (_, vel) = d
+        .get("velocity")
+        .ok_or_else(|| AnalysisError::Column(file.to_path_buf(), "velocity".into()))?;
     let mut sum = vec![0.0; nx * ny];
     let mut cnt = vec![0usize; nx * ny];
+    let (mut su, mut sv) = (vec![0.0; nx * ny], vec![0.0; nx * ny]);
+    let u_mean = (0..w.len()).map(|i| vel[3 * i]).sum::<f64>() / w.len().max(1) as f64;
     let period = case.domain.length;
     for i in 0..w.len() {
         let (mut x, y) = (pts[3 * i], pts[3 * i + 1]);
@@ -440,8 +449,11 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
             ((x - x0) / side) as usize,
             ((y / side) as usize).min(ny - 1),
         );
-        sum[iy * nx + ix.min(nx - 1)] += w[i];
-        cnt[iy * nx + ix.min(nx - 1)] += 1;
+        let k = iy * nx + ix.min(nx - 1);
+        sum[k] += w[i];
+        cnt[k] += 1;
+        su[k] += vel[3 * i] - u_mean;
+        sv[k] += vel[3 * i + 1];
     }
     // One 3 × 3 box filter over the bins (particle-weighted): structures of a few dx show,
     // particle-scale noise does not.
@@ -515,6 +527,60 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
             .colored(plot::diverging((k as f64 - 3.0) / 3.0)),
         );
     }
+    // Arrows of the velocity relative to the mean flow, every fourth bin in x and y (over
+    // 4 × 4 bins), the 95th percentile of their length drawn 0.9 arrow spacings long.
+    let step = 4;
+    let mut arrows: Vec<(f64, f64, f64, f64)> = Vec::new();
+    for by in (0..ny).step_by(step) {
+        for bx in (0..nx).step_by(step) {
+            let (mut u, mut v, mut c) = (0.0, 0.0, 0usize);
+            for iy in by..(by + step).min(ny) {
+                for ix in bx..(bx + step).min(nx) {
+                    let k = iy * nx + ix;
+                    u += su[k];
+                    v += sv[k];
+                    c += cnt[k];
+                }
+            }
+            if c > 0 {
+                let (xm, ym) = (
+                    x0 + (bx as f64 + 0.5 * step as f64) * side,
+                    (by as f64 + 0.5 * step as f64) * side,
+                );
+                arrows.push((xm, ym, u / c as f64, v / c as f64));
+            }
+        }
+    }
+    let mut speeds: Vec<f64> = arrows.iter().map(|a| a.2.hypot(a.3)).collect();
+    speeds.sort_by(f64::total_cmp);
+    let u_ref = speeds
+        .get(((speeds.len() as f64) * 0.95) as usize)
+        .copied()
+        .filter(|s| *s > 0.0)
+        .unwrap_or(1.0);
+    let len = 0.9 * step as f64 * side / u_ref;
+    let mut segs = Vec::new();
+    for (x, y, u, v) in arrows {
+        let (ex, ey) = (x + u * len, y + v * len);
+        let (hx, hy) = (-(u * len) * 0.3, -(v * len) * 0.3);
+        segs.extend_from_slice(&[(x, y), (ex, ey)]);
+        // Two barbs at the tip, ±25° off the shaft.
+        let (c, s) = (0.906, 0.423);
+        segs.extend_from_slice(&[(ex, ey), (ex + c * hx - s * hy, ey + s * hx + c * hy)]);
+        segs.extend_from_slice(&[(ex, ey), (ex + c * hx + s * hy, ey - s * hx + c * hy)]);
+    }
+    fig = fig.with(
+        Series::new(
+            format!(
+                "u − u_mean (arrow of {:.2} m/s = {:.1} mm)",
+                u_ref,
+                0.9 * step as f64 * side * 1e3
+            ),
+            segs,
+            Style::Segments,
+        )
+        .colored((40, 40, 40)),
+    );
     let fiber_path = dir.join("fiber.csv");
     if fiber_path.is_file() {
         let f = Table::read(&fiber_path)?;

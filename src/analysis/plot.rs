@@ -13,6 +13,8 @@ pub enum Style {
     Dots,
     /// Filled squares of the given side [in x units] centred on the points (binned fields).
     Cells(f64),
+    /// Separate line segments: points 0–1, 2–3, … (arrows).
+    Segments,
     Dashed,
 }
 
@@ -262,6 +264,13 @@ impl Figure {
                     .map_err(e)?,
                 Style::Dots => chart
                     .draw_series(pts.map(|p| Circle::new(p, 1, color.filled())))
+                    .map_err(e)?,
+                Style::Segments => chart
+                    .draw_series(
+                        s.points
+                            .chunks_exact(2)
+                            .map(|c| PathElement::new(vec![c[0], c[1]], color.stroke_width(1))),
+                    )
                     .map_err(e)?,
                 Style::Cells(side) => chart
                     .draw_series(pts.map(|p| {
