@@ -11,9 +11,14 @@
 //! | Eq. (11) equation of state | [`fluid::eos`] |
 //! | Eq. (12) pressure and viscous terms | [`fluid::momentum`] |
 //! | Eq. (13) interparticle force | [`fluid::cohesion`] |
-//! | walls (Adami et al. 2012) | [`boundary::walls`] |
+//! | Eqs. (14)–(18) fibers (EBG) | [`fiber`] |
+//! | Eqs. (23)–(25) porous layer | [`boundary::porous`] |
+//! | walls (mirror images; Adami et al. 2012) | [`boundary::walls`] |
 //! | periodic x | [`boundary::periodic`], [`neighbors`] |
+//! | the pair loops over the half pair list | [`fluid::rates`], [`neighbors::pairs`] |
 //! | time stepping, dt criteria | [`integrate`], [`sim`] |
+//! | Eqs. (26)–(28) drag smoothing, fits, conversion; modes; figures | [`analysis`] |
+//! | the paper's study (`fibersph paper`) | [`paper`] |
 //!
 //! The library never prints: it logs through `tracing` and reports progress through a
 //! callback; the binary sets up logging and the progress bar.
