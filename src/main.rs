@@ -205,6 +205,15 @@ fn set_threads(threads: Option<usize>) -> Result<usize> {
     Ok(rayon::current_num_threads())
 }
 
+/// Runs `f` on a worker of the global thread pool and waits for it: the parallel loops inside
+/// then start from a worker (work stealing) instead of handing every loop over from this
+/// thread and waiting for it (two wake-ups per loop, eight loops per step).
+fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let mut out = None;
+    rayon::scope(|s| s.spawn(|_| out = Some(f())));
+    out.expect("the pool ran the job")
+}
+
 fn load(spec: &str, set: &[String]) -> Result<LoadedCase> {
     Ok(case::load(spec, set)?)
 }
@@ -310,7 +319,7 @@ fn cmd_run(
         threads,
         interrupt: Some(interrupt_flag()),
     };
-    let result = run::run(&case, &cfg, &mut |p| rep.update(p));
+    let result = on_pool(|| run::run(&case, &cfg, &mut |p| rep.update(p)));
     rep.finish();
     report(result, &out_dir)
 }
@@ -339,7 +348,7 @@ fn cmd_resume(dir: PathBuf, threads: Option<usize>) -> Result<i32> {
         threads,
         interrupt: Some(interrupt_flag()),
     };
-    let result = run::resume(&cfg, &mut |p| rep.update(p));
+    let result = on_pool(|| run::resume(&cfg, &mut |p| rep.update(p)));
     rep.finish();
     report(result, &dir)
 }
@@ -544,10 +553,10 @@ fn cmd_paper(
             let mut rep = Reporter::new();
             let result = match state {
                 CaseState::Done => continue,
-                CaseState::Resume => run::resume(&cfg, &mut |p| rep.update(p)),
+                CaseState::Resume => on_pool(|| run::resume(&cfg, &mut |p| rep.update(p))),
                 CaseState::Fresh => {
                     let case = load(name, &set)?.case;
-                    run::run(&case, &cfg, &mut |p| rep.update(p))
+                    on_pool(|| run::run(&case, &cfg, &mut |p| rep.update(p)))
                 }
             };
             rep.finish();
@@ -661,24 +670,26 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             let mut rep = Reporter::new();
             let t_end = case.time.t_end;
             let mut step = 0u64;
-            let checks = validate::poiseuille(
-                &case,
-                &[0.0225, 0.045, 0.1125, 0.225, f64::INFINITY],
-                tolerance,
-                &mut |t| {
-                    step += 1;
-                    if step % 200 == 0 {
-                        rep.update(&Progress {
-                            t,
-                            t_end,
-                            step,
-                            dt: 0.0,
-                            dt_limit: case::DtLimit::Fixed,
-                            sample: None,
-                        });
-                    }
-                },
-            )?;
+            let checks = on_pool(|| {
+                validate::poiseuille(
+                    &case,
+                    &[0.0225, 0.045, 0.1125, 0.225, f64::INFINITY],
+                    tolerance,
+                    &mut |t| {
+                        step += 1;
+                        if step % 200 == 0 {
+                            rep.update(&Progress {
+                                t,
+                                t_end,
+                                step,
+                                dt: 0.0,
+                                dt_limit: case::DtLimit::Fixed,
+                                sample: None,
+                            });
+                        }
+                    },
+                )
+            })?;
             rep.finish();
             println!(
                 "Poiseuille flow (Morris 1997), L2 error of the binned u_x(y) / (F L^2 / 8 nu)"
