@@ -635,7 +635,7 @@ fn cmd_analyze(
     for m in &r.modes {
         println!(
             "  mode {:<10} from t = {:.4} s (u_mean = {:.4} m/s){}",
-            serde_json::to_value(m.mode)?.as_str().unwrap_or("?"),
+            m.mode.name(),
             m.t_start,
             m.u_start,
             m.frequency_hz

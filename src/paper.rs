@@ -5,7 +5,7 @@
 //! interrupted is resumed, so the command can be stopped and started again. `--quick` runs
 //! them at dx = 2 mm to a shorter end time (a check in minutes, not the paper's resolution).
 
-use crate::analysis::{self, plot, AnalysisError, Report, Table};
+use crate::analysis::{self, plot, zip, AnalysisError, Report, Table};
 use crate::case::Case;
 use plot::{Figure, Series, Style};
 use std::fmt::Write as _;
@@ -127,17 +127,14 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         if !dir.join("series.csv").is_file() {
             continue;
         }
-        let report = analysis::analyze(&dir, &analysis::Options::default())?;
+        let mut report = analysis::analyze(&dir, &analysis::Options::default())?;
         let case_path = dir.join("case.toml");
         let case = crate::case::load(&case_path.to_string_lossy(), &[])
             .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
             .case;
         let series = Table::read(&dir.join("series.csv"))?;
-        let drag_smoothed = analysis::smooth::smooth(
-            series.col("t")?,
-            series.col("drag_x")?,
-            report.options.smoothing_length,
-        );
+        // The cases all have a fiber: `analyze` kept their smoothed drag.
+        let drag_smoothed = std::mem::take(&mut report.drag_smoothed);
         runs.push(CaseRun {
             name: name.to_string(),
             case,
@@ -284,15 +281,9 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         f10 = f10.with(Series::new(&r.name, pts.clone(), Style::Points));
         f11 = f11.with(Series::new(&r.name, pts, Style::Points));
         if let Some(fit) = r.report.drag.as_ref().and_then(|d| d.fit) {
-            let line: Vec<(f64, f64)> = (0..=30)
-                .map(|k| {
-                    let x = fit.u_min * (fit.u_max / fit.u_min).powf(k as f64 / 30.0);
-                    (x, fit.alpha * x.powf(fit.beta))
-                })
-                .collect();
             f11 = f11.with(Series::new(
                 format!("{} fit: β = {:.2}", r.name, fit.beta),
-                line,
+                fit.curve(30),
                 Style::Dashed,
             ));
         }
@@ -317,9 +308,8 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         let dir = out.join(name);
         let snaps = analysis::fluid_snapshots(&dir);
         for &(t, _) in pts {
-            let Some((ts, file)) = snaps
-                .iter()
-                .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+            let Some((ts, file)) =
+                analysis::nearest(snaps.len(), |k| snaps[k].0, t).map(|k| &snaps[k])
             else {
                 continue;
             };
@@ -342,14 +332,10 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
     Ok(written)
 }
 
-fn zip(a: &[f64], b: &[f64]) -> Vec<(f64, f64)> {
-    a.iter().copied().zip(b.iter().copied()).collect()
-}
-
 /// The value of `col` at the sample nearest to `t` (None if the run ends before t − 1 ms).
 fn at_time(s: &Table, col: &str, t: f64) -> Option<f64> {
     let (ts, v) = (s.get("t")?, s.get(col)?);
-    let i = (0..ts.len()).min_by(|&a, &b| (ts[a] - t).abs().total_cmp(&(ts[b] - t).abs()))?;
+    let i = analysis::nearest(ts.len(), |k| ts[k], t)?;
     ((ts[i] - t).abs() <= 1.0e-3).then_some(v[i])
 }
 
@@ -510,16 +496,7 @@ fn comparison(runs: &[CaseRun], quick: bool) -> String {
             .report
             .modes
             .iter()
-            .map(|m| {
-                format!(
-                    "{} from u = {:.2}",
-                    serde_json::to_value(m.mode)
-                        .ok()
-                        .and_then(|v| v.as_str().map(str::to_string))
-                        .unwrap_or_default(),
-                    m.u_start
-                )
-            })
+            .map(|m| format!("{} from u = {:.2}", m.mode.name(), m.u_start))
             .collect();
         let _ = writeln!(
             s,

@@ -283,18 +283,7 @@ impl Simulation {
             p.p[i] = eos::pressure(p.rho[i], sim.model.rho0, sim.model.c2);
             p.refresh_derived(i);
         }
-        if case.fluid.enabled {
-            rates::compute_density_rates(
-                &sim.model,
-                &sim.pairs,
-                &sim.particles,
-                case.domain.length,
-                0.0,
-                &mut sim.density_rates,
-            );
-        } else {
-            sim.density_rates.resize(sim.particles.len(), 0.0);
-        }
+        sim.density_pass(0.0);
         let g = sim.body_force(0.0);
         sim.evaluate(g)
             .expect("an unstretched fiber at rest is within the stretch guard");
@@ -460,28 +449,46 @@ impl Simulation {
     /// Runs the two pair loops of a step (Eq. 9 density pass, Eqs. 12–13 momentum pass) at the
     /// current state without advancing it: for micro benchmarks and profiling (`benches/`).
     pub fn pair_passes(&mut self) {
-        if !self.case.fluid.enabled {
-            return;
+        self.density_pass(0.5 * self.dt);
+        self.momentum_pass(self.body_force(self.t));
+    }
+
+    /// Eq. (9) into `density_rates` with the pair geometry moved back by `half_dt` [s]
+    /// (zero rates without fluid).
+    fn density_pass(&mut self, half_dt: f64) {
+        if self.case.fluid.enabled {
+            rates::compute_density_rates(
+                &self.model,
+                &self.pairs,
+                &self.particles,
+                self.case.domain.length,
+                half_dt,
+                &mut self.density_rates,
+            );
+        } else {
+            self.density_rates.clear();
+            self.density_rates.resize(self.particles.len(), 0.0);
         }
-        let length = self.case.domain.length;
-        rates::compute_density_rates(
-            &self.model,
-            &self.pairs,
-            &self.particles,
-            length,
-            0.5 * self.dt,
-            &mut self.density_rates,
-        );
-        let g = self.body_force(self.t);
-        self.forces_now = rates::compute_rates(
-            &self.model,
-            &self.pairs,
-            &self.particles,
-            length,
-            g,
-            &mut self.rates,
-            &mut self.band_forces,
-        );
+    }
+
+    /// Eqs. (12)–(13) plus the body force `g` into `rates`, and the fluid forces on fibers and
+    /// walls into `forces_now` (zero rates without fluid).
+    fn momentum_pass(&mut self, g: (f64, f64)) {
+        if self.case.fluid.enabled {
+            self.forces_now = rates::compute_rates(
+                &self.model,
+                &self.pairs,
+                &self.particles,
+                self.case.domain.length,
+                g,
+                &mut self.rates,
+                &mut self.band_forces,
+            );
+        } else {
+            self.rates.clear();
+            self.rates
+                .resize(self.particles.len(), rates::Rate::default());
+        }
     }
 
     /// Pairs in the current pair list (real partners and images; a diagnostic).
@@ -524,21 +531,7 @@ impl Simulation {
             p.visc_vx.copy_from_slice(&p.vx);
             p.visc_vy.copy_from_slice(&p.vy);
         }
-        if self.case.fluid.enabled {
-            self.forces_now = rates::compute_rates(
-                &self.model,
-                &self.pairs,
-                &self.particles,
-                self.case.domain.length,
-                g,
-                &mut self.rates,
-                &mut self.band_forces,
-            );
-        } else {
-            self.rates.clear();
-            self.rates
-                .resize(self.particles.len(), rates::Rate::default());
-        }
+        self.momentum_pass(g);
         lap(&mut t0, &mut self.times.forces);
         if !self.fibers.is_empty() {
             let (stretch, i) = self.fibers.accelerations(&self.particles, &mut self.rates);
@@ -608,18 +601,7 @@ impl Simulation {
         lap(&mut t0, &mut self.times.neighbors);
         // 2. Density to ρ^{n+1} with v^{n+1/2} at mid-step positions (Eq. 9); then predict
         //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
-        if fluid {
-            rates::compute_density_rates(
-                &self.model,
-                &self.pairs,
-                &self.particles,
-                length,
-                0.5 * dt,
-                &mut self.density_rates,
-            );
-        } else {
-            self.density_rates.resize(self.particles.len(), 0.0);
-        }
+        self.density_pass(0.5 * dt);
         lap(&mut t0, &mut self.times.density);
         {
             let p = &mut self.particles;

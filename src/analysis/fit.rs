@@ -21,6 +21,18 @@ pub struct PowerFit {
     pub u_max: f64,
 }
 
+impl PowerFit {
+    /// `n + 1` points of α U^β, evenly spaced in ln U over the fitted range (to draw the fit).
+    pub fn curve(&self, n: usize) -> Vec<(f64, f64)> {
+        (0..=n)
+            .map(|k| {
+                let x = self.u_min * (self.u_max / self.u_min).powf(k as f64 / n as f64);
+                (x, self.alpha * x.powf(self.beta))
+            })
+            .collect()
+    }
+}
+
 /// Least squares of ln D = ln α + β ln U over the points with U in [u_lo, u_hi] and U, D > 0
 /// (finite). None with fewer than three points or no spread in U.
 pub fn power_law(u: &[f64], d: &[f64], u_lo: f64, u_hi: f64) -> Option<PowerFit> {

@@ -9,6 +9,7 @@ pub mod plot;
 pub mod smooth;
 
 use crate::case::{self, Case, Constraint};
+use crate::output::vtk::xml_attr;
 use fit::PowerFit;
 use modes::{EndSample, ModeCriteria, ModeSpan};
 use plot::{Figure, Series, Style};
@@ -169,6 +170,10 @@ pub struct Report {
     pub shedding_onset: Option<Onset>,
     /// The figures written (file stems in `figures/`).
     pub figures: Vec<String>,
+    /// The smoothed drag of every sample [N/m] (Eq. 26; empty without a fiber), for callers
+    /// that draw more figures from it; not written to `summary.json`.
+    #[serde(skip)]
+    pub drag_smoothed: Vec<f64>,
 }
 
 /// Analyses run directory `dir`: writes `figures/` and merges the results into
@@ -207,6 +212,7 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         modes: Vec::new(),
         shedding_onset: None,
         figures: Vec::new(),
+        drag_smoothed: Vec::new(),
     };
     let fiber = case.fiber.first();
     if let (Some(fc), Some(drag)) = (fiber, series.get("drag_x")) {
@@ -230,15 +236,9 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         let cd = drag_coefficient(&case, u, &ds, ly);
         let fit_line = |f: &Option<PowerFit>, name: &str| -> Option<Series> {
             f.map(|f| {
-                let pts = (0..=40)
-                    .map(|k| {
-                        let x = f.u_min * (f.u_max / f.u_min).powf(k as f64 / 40.0);
-                        (x, f.alpha * x.powf(f.beta))
-                    })
-                    .collect();
                 Series::new(
                     format!("{name}: β = {:.3} ± {:.3}", f.beta, f.beta_se),
-                    pts,
+                    f.curve(40),
                     Style::Dashed,
                 )
             })
@@ -355,19 +355,14 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
             save(f, "fiber_shapes")?;
         }
         report.drag = Some(analysis);
+        report.drag_smoothed = ds;
     }
     // Flow fields: the last snapshot and the one nearest to the middle of the run.
     let snaps = fluid_snapshots(dir);
     let mut chosen: Vec<usize> = Vec::new();
     if let Some(last) = snaps.len().checked_sub(1) {
         let mid_t = 0.5 * snaps[last].0;
-        let mid = (0..snaps.len())
-            .min_by(|&a, &b| {
-                (snaps[a].0 - mid_t)
-                    .abs()
-                    .total_cmp(&(snaps[b].0 - mid_t).abs())
-            })
-            .unwrap_or(last);
+        let mid = nearest(snaps.len(), |k| snaps[k].0, mid_t).unwrap_or(last);
         if mid != last && snaps[mid].0 > 0.0 {
             chosen.push(mid);
         }
@@ -394,9 +389,8 @@ pub fn fluid_snapshots(dir: &Path) -> Vec<(f64, PathBuf)> {
     };
     text.lines()
         .filter_map(|l| {
-            let field = |key: &str| l.split(&format!("{key}=\"")).nth(1)?.split('"').next();
-            let t: f64 = field("timestep")?.parse().ok()?;
-            Some((t, dir.join("vtk").join(field("file")?)))
+            let t: f64 = xml_attr(l, "timestep")?.parse().ok()?;
+            Some((t, dir.join("vtk").join(xml_attr(l, "file")?)))
         })
         .collect()
 }
@@ -476,17 +470,12 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
         })
         .collect();
     let layer = 3.0 * case.domain.dx;
-    let mut mags: Vec<f64> = cells
+    let mags: Vec<f64> = cells
         .iter()
         .filter(|c| c.1 > layer && c.1 < h - layer)
         .map(|c| c.2.abs())
         .collect();
-    mags.sort_by(f64::total_cmp);
-    let scale = mags
-        .get(((mags.len() as f64) * 0.95) as usize)
-        .copied()
-        .filter(|s| *s > 0.0)
-        .unwrap_or(1.0);
+    let scale = positive_quantile(mags, 0.95);
     let edges = [
         -5.0 / 7.0,
         -3.0 / 7.0,
@@ -551,13 +540,7 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
             }
         }
     }
-    let mut speeds: Vec<f64> = arrows.iter().map(|a| a.2.hypot(a.3)).collect();
-    speeds.sort_by(f64::total_cmp);
-    let u_ref = speeds
-        .get(((speeds.len() as f64) * 0.95) as usize)
-        .copied()
-        .filter(|s| *s > 0.0)
-        .unwrap_or(1.0);
+    let u_ref = positive_quantile(arrows.iter().map(|a| a.2.hypot(a.3)).collect(), 0.95);
     let len = 0.9 * step as f64 * side / u_ref;
     let mut segs = Vec::new();
     for (x, y, u, v) in arrows {
@@ -583,24 +566,15 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
     );
     let fiber_path = dir.join("fiber.csv");
     if fiber_path.is_file() {
-        let f = Table::read(&fiber_path)?;
-        let (ft, fb, fx, fy) = (f.col("t")?, f.col("fiber")?, f.col("x")?, f.col("y")?);
-        if let Some(at) = ft
-            .iter()
-            .copied()
-            .min_by(|a, b| (a - t).abs().total_cmp(&(b - t).abs()))
-        {
-            let line: Vec<(f64, f64)> = (0..ft.len())
-                .filter(|&i| ft[i] == at && fb[i] == 0.0)
-                .map(|i| (fx[i], fy[i]))
-                .collect();
+        if let Some((_, line)) = first_fiber_at(&Table::read(&fiber_path)?, t)? {
             fig = fig.with(Series::new("fiber", line, Style::Line).colored((0, 0, 0)));
         }
     }
     Ok(fig)
 }
 
-fn zip(a: &[f64], b: &[f64]) -> Vec<(f64, f64)> {
+/// The points (a_i, b_i).
+pub(crate) fn zip(a: &[f64], b: &[f64]) -> Vec<(f64, f64)> {
     a.iter().copied().zip(b.iter().copied()).collect()
 }
 
@@ -704,36 +678,19 @@ pub fn fiber_shapes(
         return Ok(Vec::new());
     }
     let f = Table::read(path)?;
-    let (t, fib, x, y) = (f.col("t")?, f.col("fiber")?, f.col("x")?, f.col("y")?);
-    let mut times: Vec<f64> = t.to_vec();
-    times.dedup();
-    let nearest = |want: f64| {
-        times
-            .iter()
-            .copied()
-            .min_by(|a, b| (a - want).abs().total_cmp(&(b - want).abs()))
-    };
-    let mut wanted: Vec<(String, f64)> = spans
-        .iter()
-        .map(|s| {
-            let name = serde_json::to_value(s.mode).expect("serialisable");
-            (name.as_str().unwrap_or("mode").to_string(), s.t_start)
-        })
-        .collect();
-    wanted.push(("end of run".to_string(), t_last));
+    let mut wanted: Vec<(&str, f64)> = spans.iter().map(|s| (s.mode.name(), s.t_start)).collect();
+    wanted.push(("end of run", t_last));
     let mut out: Vec<Series> = Vec::new();
     for (label, want) in wanted {
-        let Some(at) = nearest(want) else { continue };
+        let Some((at, pts)) = first_fiber_at(&f, want)? else {
+            continue;
+        };
         if out
             .iter()
             .any(|s| s.name.ends_with(&format!("t = {at:.3} s")))
         {
             continue;
         }
-        let pts: Vec<(f64, f64)> = (0..t.len())
-            .filter(|&i| t[i] == at && fib[i] == 0.0)
-            .map(|i| (x[i], y[i]))
-            .collect();
         out.push(Series::new(
             format!("{label}, t = {at:.3} s"),
             pts,
@@ -741,6 +698,44 @@ pub fn fiber_shapes(
         ));
     }
     Ok(out)
+}
+
+/// A fiber's shape at one output time: (t [s], particle positions [m] in chain order).
+type Shape = (f64, Vec<(f64, f64)>);
+
+/// The first fiber's particle positions in `fiber.csv` (as `table`) at the output time
+/// nearest to `want` [s]; None for an empty file.
+fn first_fiber_at(table: &Table, want: f64) -> Result<Option<Shape>, AnalysisError> {
+    let (t, fib, x, y) = (
+        table.col("t")?,
+        table.col("fiber")?,
+        table.col("x")?,
+        table.col("y")?,
+    );
+    Ok(nearest(t.len(), |i| t[i], want).map(|k| {
+        let at = t[k];
+        let pts = (0..t.len())
+            .filter(|&i| t[i] == at && fib[i] == 0.0)
+            .map(|i| (x[i], y[i]))
+            .collect();
+        (at, pts)
+    }))
+}
+
+/// The index in 0..n whose `value` is nearest to `want` (the first of equals); None if n = 0.
+pub fn nearest(n: usize, value: impl Fn(usize) -> f64, want: f64) -> Option<usize> {
+    (0..n).min_by(|&a, &b| (value(a) - want).abs().total_cmp(&(value(b) - want).abs()))
+}
+
+/// The `q`-quantile of `values` (sorted, the element at ⌊q·n⌋), or 1 if that is not positive
+/// or there are none: a colour or arrow scale that never divides by zero.
+fn positive_quantile(mut values: Vec<f64>, q: f64) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values
+        .get(((values.len() as f64) * q) as usize)
+        .copied()
+        .filter(|s| *s > 0.0)
+        .unwrap_or(1.0)
 }
 
 /// Merges the report into `summary.json` (its keys replace those of an earlier analysis;

@@ -40,15 +40,33 @@ impl Default for ModeCriteria {
     }
 }
 
-/// A bending mode.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+/// A bending mode (written as its [`Mode::name`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
     Straight,
     UShape,
     Flapping,
     Closed,
     Other,
+}
+
+impl Mode {
+    /// The name in `summary.json`, tables and legends.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Straight => "straight",
+            Mode::UShape => "u-shape",
+            Mode::Flapping => "flapping",
+            Mode::Closed => "closed",
+            Mode::Other => "other",
+        }
+    }
+}
+
+impl Serialize for Mode {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
 }
 
 /// One sample of the end-point track.

@@ -38,6 +38,11 @@ impl VtpData {
     }
 }
 
+/// The value of attribute `key` in an XML tag's text (`key="value"`), if present.
+pub fn xml_attr<'a>(tag: &'a str, key: &str) -> Option<&'a str> {
+    tag.split(&format!("{key}=\"")).nth(1)?.split('"').next()
+}
+
 /// Reads the Float64 arrays of a `.vtp` file written by [`VtkSeries`] (not a general VTK
 /// reader).
 pub fn read_vtp(path: &Path) -> Result<VtpData, String> {
@@ -55,11 +60,7 @@ pub fn read_vtp(path: &Path) -> Result<VtpData, String> {
             .find("</DataArray>")
             .ok_or_else(|| bad("unterminated DataArray"))?;
         let body = rest[head_end + 1..body_end].trim();
-        let attr = |key: &str| {
-            head.split(&format!("{key}=\""))
-                .nth(1)
-                .and_then(|s| s.split('"').next())
-        };
+        let attr = |key: &str| xml_attr(head, key);
         if attr("type") == Some("Float64") {
             let name = attr("Name").ok_or_else(|| bad("DataArray without Name"))?;
             let comps: usize = attr("NumberOfComponents")
