@@ -9,7 +9,7 @@ use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::DtControl;
-use crate::neighbors::pairs::{displacement2, ImageWalls, PairBands};
+use crate::neighbors::pairs::{displacement, ImageWalls, Moved, PairBands};
 use crate::neighbors::CellGrid;
 use crate::output::checkpoint::SimState;
 use crate::particles::{Kind, Particles, PermuteScratch};
@@ -20,8 +20,11 @@ use rayon::prelude::*;
 const CELL_REACH: usize = 2;
 
 /// The skin of the pair list over h: pairs are listed within 2h + skin and the list is rebuilt
-/// when a particle has moved skin/2 (see [`crate::neighbors::pairs`]).
+/// when two particles may have closed the skin (see [`crate::neighbors::pairs::Moved`]).
 pub const SKIN_OVER_H: f64 = 0.1;
+
+/// Particles per task of the per-particle passes of a step (each task a plain loop).
+const CHUNK: usize = 2048;
 
 /// Largest fiber segment stretch |r/r⁰ − 1| before the run stops.
 const MAX_STRETCH: f64 = 0.05;
@@ -327,6 +330,7 @@ impl Simulation {
                 let (x, y) = self.pairs.origin();
                 (x.to_vec(), y.to_vec())
             },
+            pair_shift: self.pairs.shift(),
         }
     }
 
@@ -353,6 +357,7 @@ impl Simulation {
             if same_order {
                 let walls = sim.image_walls();
                 sim.pairs.build(&sim.grid, &sim.particles, &x0, &y0, walls);
+                sim.pairs.set_shift(state.pair_shift);
             } else {
                 // A state from a build with another pair-list layout: valid, but the
                 // continuation is not bit-identical to the original run.
@@ -553,49 +558,65 @@ impl Simulation {
         let (rho0, c2) = (self.model.rho0, self.model.c2);
         // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
         //    pair list was built.
-        let moved2 = {
+        let moved = {
             let p = &mut self.particles;
             let (x0, y0) = self.pairs.origin();
+            let shift = self.pairs.shift();
             let listed = x0.len() == p.x.len();
-            (
-                &mut p.x, &mut p.y, &mut p.vx, &mut p.vy, &p.ax, &p.ay, &p.kind,
+            // Chunks with a plain loop each: the per-chunk state stays in registers.
+            let moved = (
+                p.x.par_chunks_mut(CHUNK),
+                p.y.par_chunks_mut(CHUNK),
+                p.vx.par_chunks_mut(CHUNK),
+                p.vy.par_chunks_mut(CHUNK),
+                p.ax.par_chunks(CHUNK),
+                p.ay.par_chunks(CHUNK),
+                p.kind.par_chunks(CHUNK),
             )
                 .into_par_iter()
                 .enumerate()
-                .with_min_len(2048)
-                .map(|(i, (x, y, vx, vy, ax, ay, kind))| {
-                    if *kind == Kind::Wall {
-                        return 0.0;
-                    }
-                    *vx += 0.5 * dt * *ax;
-                    *vy += 0.5 * dt * *ay;
-                    *x = wrap(*x + dt * *vx, length);
-                    *y += dt * *vy;
-                    if listed {
-                        displacement2(*x, *y, x0[i], y0[i], length)
-                    } else {
-                        f64::INFINITY
-                    }
-                })
-                // NaN (a diverging particle) propagates and counts as moved.
-                .reduce(
-                    || 0.0,
-                    |a, b| {
-                        if a.is_nan() || b.is_nan() {
-                            f64::NAN
-                        } else {
-                            a.max(b)
+                .map(|(c, (xs, ys, vxs, vys, axs, ays, kinds))| {
+                    let mut m = Moved::NONE;
+                    let base = c * CHUNK;
+                    for k in 0..xs.len() {
+                        if kinds[k] == Kind::Wall {
+                            continue;
                         }
-                    },
-                )
+                        vxs[k] += 0.5 * dt * axs[k];
+                        vys[k] += 0.5 * dt * ays[k];
+                        xs[k] = wrap(xs[k] + dt * vxs[k], length);
+                        ys[k] += dt * vys[k];
+                        if listed {
+                            let i = base + k;
+                            let (dx, dy) = displacement(xs[k], ys[k], x0[i], y0[i], length);
+                            if kinds[k] == Kind::Fluid {
+                                m.add_fluid(dx, dy, shift);
+                            } else {
+                                m.add_other(dx, dy);
+                            }
+                        }
+                    }
+                    m
+                })
+                // Max and min only: the same result on any number of threads.
+                .reduce(|| Moved::NONE, Moved::join);
+            // No list yet (or another particle count): build one.
+            if listed {
+                moved
+            } else {
+                Moved {
+                    fluid2: f64::INFINITY,
+                    ..Moved::NONE
+                }
+            }
         };
         self.t += dt;
         self.step += 1;
         // Without fluid there are no pair interactions: no neighbor search, no density.
         let fluid = self.case.fluid.enabled;
         lap(&mut t0, &mut self.times.integrate);
-        // NaN (a diverging particle) rebuilds too: the sort then reports it.
-        if fluid && (moved2.is_nan() || moved2 > self.pairs.trigger2()) {
+        // A diverging (NaN) particle is left to the guards at the end of the step.
+        if fluid && !self.pairs.still_valid(&moved) {
             self.rebuild()?;
         }
         lap(&mut t0, &mut self.times.neighbors);
@@ -605,36 +626,39 @@ impl Simulation {
         lap(&mut t0, &mut self.times.density);
         {
             let p = &mut self.particles;
+            let d = &self.density_rates;
             (
-                &mut p.rho,
-                &mut p.p,
-                &mut p.drho,
-                &mut p.vx,
-                &mut p.vy,
-                &p.ax,
-                &p.ay,
-                &self.density_rates,
-                &p.kind,
-                &mut p.p_over_rho2,
-                &mut p.inv_rho,
+                p.rho.par_chunks_mut(CHUNK),
+                p.p.par_chunks_mut(CHUNK),
+                p.drho.par_chunks_mut(CHUNK),
+                p.vx.par_chunks_mut(CHUNK),
+                p.vy.par_chunks_mut(CHUNK),
+                p.p_over_rho2.par_chunks_mut(CHUNK),
+                p.inv_rho.par_chunks_mut(CHUNK),
+                p.ax.par_chunks(CHUNK),
+                p.ay.par_chunks(CHUNK),
+                p.kind.par_chunks(CHUNK),
             )
                 .into_par_iter()
-                .with_min_len(2048)
-                .for_each(|(rho, pp, drho, vx, vy, ax, ay, d, kind, por2, irho)| {
-                    if *kind == Kind::Wall {
-                        // Wall particles keep ρ and p (Adami walls set both later).
-                        *irho = 1.0 / *rho;
-                        *por2 = *pp * *irho * *irho;
-                        return;
+                .enumerate()
+                .for_each(|(c, (rho, pp, drho, vx, vy, por2, irho, ax, ay, kind))| {
+                    let d = &d[c * CHUNK..c * CHUNK + rho.len()];
+                    for k in 0..rho.len() {
+                        if kind[k] == Kind::Wall {
+                            // Wall particles keep ρ and p (Adami walls set both later).
+                            irho[k] = 1.0 / rho[k];
+                            por2[k] = pp[k] * irho[k] * irho[k];
+                            continue;
+                        }
+                        // Fluid and fiber particles (SPH particles both): Eq. (9), Eq. (11).
+                        drho[k] = d[k];
+                        rho[k] += dt * d[k];
+                        pp[k] = eos::pressure(rho[k], rho0, c2);
+                        irho[k] = 1.0 / rho[k];
+                        por2[k] = pp[k] * irho[k] * irho[k];
+                        vx[k] += 0.5 * dt * ax[k];
+                        vy[k] += 0.5 * dt * ay[k];
                     }
-                    // Fluid and fiber particles (SPH particles both): Eq. (9), Eq. (11).
-                    *drho = *d;
-                    *rho += dt * *d;
-                    *pp = eos::pressure(*rho, rho0, c2);
-                    *irho = 1.0 / *rho;
-                    *por2 = *pp * *irho * *irho;
-                    *vx += 0.5 * dt * *ax;
-                    *vy += 0.5 * dt * *ay;
                 });
         }
         // 3. Walls and accelerations a^{n+1} at (x^{n+1}, ρ^{n+1}, v*, t^{n+1}).
@@ -648,65 +672,72 @@ impl Simulation {
         let height = self.case.domain.height;
         let porous = self.porous;
         let p = &mut self.particles;
-        let xs = &p.x;
-        let ids = &p.id;
+        let rates = &self.rates;
+        let (xs, ys, ids) = (&p.x, &p.y, &p.id);
+        // Per chunk: max |v|², max |a|², the breach of the smallest particle id.
+        type Bad = Option<(u32, usize, Breach)>;
+        let first = |a: Bad, b: Bad| match (a, b) {
+            (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
+            (x, None) => x,
+            (None, y) => y,
+        };
         let (v2, a2, bad) = (
-            &mut p.vx,
-            &mut p.vy,
-            &mut p.ax,
-            &mut p.ay,
-            &p.rho,
-            &self.rates,
-            &p.kind,
-            &p.y,
+            p.vx.par_chunks_mut(CHUNK),
+            p.vy.par_chunks_mut(CHUNK),
+            p.ax.par_chunks_mut(CHUNK),
+            p.ay.par_chunks_mut(CHUNK),
+            p.rho.par_chunks(CHUNK),
+            p.kind.par_chunks(CHUNK),
         )
             .into_par_iter()
             .enumerate()
-            .with_min_len(2048)
-            .map(|(i, (vx, vy, ax, ay, rho, r, kind, y))| {
-                if *kind == Kind::Wall {
-                    return (0.0, 0.0, None);
-                }
-                let fluid = *kind == Kind::Fluid;
-                *vx += 0.5 * dt * (r.ax - *ax);
-                *vy += 0.5 * dt * (r.ay - *ay);
-                (*ax, *ay) = (r.ax, r.ay);
-                // Eq. (23): implicit damping of u_y in the porous layer.
-                if let Some(layer) = &porous {
-                    if fluid && layer.contains(xs[i]) {
-                        *vy = layer.damp(*vy, vx.hypot(*vy), dt);
+            .map(|(c, (vx, vy, ax, ay, rho, kind))| {
+                let base = c * CHUNK;
+                let (mut v2, mut a2, mut bad): (f64, f64, Bad) = (0.0, 0.0, None);
+                for k in 0..vx.len() {
+                    if kind[k] == Kind::Wall {
+                        continue;
                     }
+                    let i = base + k;
+                    let r = &rates[i];
+                    let fluid = kind[k] == Kind::Fluid;
+                    vx[k] += 0.5 * dt * (r.ax - ax[k]);
+                    vy[k] += 0.5 * dt * (r.ay - ay[k]);
+                    (ax[k], ay[k]) = (r.ax, r.ay);
+                    // Eq. (23): implicit damping of u_y in the porous layer.
+                    if let Some(layer) = &porous {
+                        if fluid && layer.contains(xs[i]) {
+                            vy[k] = layer.damp(vy[k], vx[k].hypot(vy[k]), dt);
+                        }
+                    }
+                    let y = ys[i];
+                    let breach = if !(xs[i].is_finite()
+                        && y.is_finite()
+                        && vx[k].is_finite()
+                        && vy[k].is_finite()
+                        && rho[k].is_finite())
+                    {
+                        Some(Breach::NonFinite)
+                    } else if !(rho[k] >= dmin && rho[k] <= dmax) {
+                        Some(Breach::DensityOutOfBand {
+                            ratio: rho[k] / rho0,
+                        })
+                    } else if fluid && !(y >= 0.0 && y <= height) {
+                        Some(Breach::CrossedWall { y })
+                    } else {
+                        None
+                    };
+                    if let Some(b) = breach {
+                        bad = first(bad, Some((ids[i], i, b)));
+                    }
+                    v2 = v2.max(vx[k] * vx[k] + vy[k] * vy[k]);
+                    a2 = a2.max(r.ax * r.ax + r.ay * r.ay);
                 }
-                let breach = if !(xs[i].is_finite()
-                    && y.is_finite()
-                    && vx.is_finite()
-                    && vy.is_finite()
-                    && rho.is_finite())
-                {
-                    Some(Breach::NonFinite)
-                } else if !(*rho >= dmin && *rho <= dmax) {
-                    Some(Breach::DensityOutOfBand { ratio: *rho / rho0 })
-                } else if fluid && !(*y >= 0.0 && *y <= height) {
-                    Some(Breach::CrossedWall { y: *y })
-                } else {
-                    None
-                };
-                (
-                    *vx * *vx + *vy * *vy,
-                    r.ax * r.ax + r.ay * r.ay,
-                    breach.map(|b| (ids[i], i, b)),
-                )
+                (v2, a2, bad)
             })
             .reduce(
                 || (0.0, 0.0, None),
-                |a, b| {
-                    let bad = match (a.2, b.2) {
-                        (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
-                        (x, None) => x,
-                        (None, y) => y,
-                    };
-                    (f64::max(a.0, b.0), f64::max(a.1, b.1), bad)
-                },
+                |a, b| (f64::max(a.0, b.0), f64::max(a.1, b.1), first(a.2, b.2)),
             );
         if let Some((_, i, breach)) = bad {
             return Err(self.divergence(i, breach));

@@ -50,7 +50,18 @@ impl PorousLayer {
     /// Whether x [m] (in [0, L)) lies inside the layer.
     #[inline]
     pub fn contains(&self, x: f64) -> bool {
-        (x - self.x_start).rem_euclid(self.length) < self.thickness
+        let d = x - self.x_start;
+        // For x and x_start in [0, L) this is d.rem_euclid(L), without the division.
+        let d = if d.abs() < self.length {
+            if d < 0.0 {
+                d + self.length
+            } else {
+                d
+            }
+        } else {
+            d.rem_euclid(self.length)
+        };
+        d < self.thickness
     }
 
     /// The damping rate λ [1/s] at speed `speed` [m/s].

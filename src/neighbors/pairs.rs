@@ -1,13 +1,14 @@
 //! The half pair list: every interacting pair once, grouped in bands of cell rows so that
 //! both particles of a pair can be updated in parallel without atomics (a Verlet list with a
-//! skin, rebuilt when a particle has moved half the skin).
+//! skin, rebuilt when particles may have closed the skin; see [`Moved`]).
 //!
 //! Each pair (a, b) of real particles is listed once, with the partner b > a in the storage
 //! order (sorted by cell, row-major); the pair loops of [`crate::fluid::rates`] evaluate it
 //! once and add its two antisymmetric halves to a and b (Newton's third law holds pair by pair,
 //! so momentum is conserved to rounding). Pairs are listed within `cutoff = support + skin` of
-//! each other at build time; since no particle has moved more than skin/2 since then, every
-//! pair closer than the support is in the list (the kernel is zero for the others).
+//! each other at build time; as long as no two particles can have approached each other by
+//! more than the skin since then ([`Moved::within`]), every pair closer than the support is in
+//! the list (the kernel is zero for the others).
 //!
 //! Bands are two cell rows (≥ cutoff) tall, so a partner b of a particle a of band k lies in
 //! band k or k + 1. The loops run in two phases, even bands then odd bands, each band a task
@@ -88,12 +89,100 @@ struct SharedMut<T>(*mut T);
 unsafe impl<T: Send> Send for SharedMut<T> {}
 unsafe impl<T: Send> Sync for SharedMut<T> {}
 
-/// The squared distance [m²] from (x0, y0) to (x, y), x by minimum image over `length` [m].
+/// The displacement [m] from (x0, y0) to (x, y), x by minimum image over `length` [m].
 #[inline(always)]
-pub fn displacement2(x: f64, y: f64, x0: f64, y0: f64, length: f64) -> f64 {
-    let dx = min_image(x - x0, length);
-    let dy = y - y0;
-    dx * dx + dy * dy
+pub fn displacement(x: f64, y: f64, x0: f64, y0: f64, length: f64) -> (f64, f64) {
+    (min_image(x - x0, length), y - y0)
+}
+
+/// How far the particles have moved since the list was built, by kind: enough to bound how much
+/// closer any two of them can have come.
+///
+/// Two particles with displacements Δa and Δb are at most |Δa − Δb| closer than at the build.
+/// For fluid pairs, |Δa − Δb| ≤ |Δa − s| + |Δb − s| for any common shift s: the bulk flow
+/// carries whole neighbourhoods along without changing their pair distances, so with s along x
+/// (the channel's flow; a mirror image of b then moves by the mirrored Δb, and
+/// |mirror(Δb) − s| = |Δb − s|) the fluid bound is 2 max |Δ − s|. Wall particles do not move, so
+/// a fluid–wall pair closes by at most |Δa|, a fluid–fiber pair by |Δa| + |Δf|. The list stays
+/// valid while every such bound is below the skin; with s = 0 this is the usual "no particle
+/// moved more than half the skin", but the shift and the static walls make it two to three
+/// times less strict in a channel flow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moved {
+    /// max over fluid particles of |Δ − (shift, 0)|² [m²].
+    pub fluid_shifted2: f64,
+    /// max over fluid particles of |Δ|² [m²].
+    pub fluid2: f64,
+    /// max over the other moving (fiber) particles of |Δ|² [m²].
+    pub other2: f64,
+    /// The smallest and largest Δx of the fluid particles [m]: the next shift is their midpoint.
+    pub dx_min: f64,
+    pub dx_max: f64,
+}
+
+impl Moved {
+    /// Nothing moved (the identity of [`Moved::join`]).
+    pub const NONE: Moved = Moved {
+        fluid_shifted2: 0.0,
+        fluid2: 0.0,
+        other2: 0.0,
+        dx_min: f64::INFINITY,
+        dx_max: f64::NEG_INFINITY,
+    };
+
+    /// Adds a fluid particle displaced by (dx, dy) [m], with the list's current `shift` [m].
+    /// A NaN displacement (a diverging particle) is skipped: the step's guards report it.
+    #[inline(always)]
+    pub fn add_fluid(&mut self, dx: f64, dy: f64, shift: f64) {
+        let sx = dx - shift;
+        self.fluid_shifted2 = self.fluid_shifted2.max(sx * sx + dy * dy);
+        self.fluid2 = self.fluid2.max(dx * dx + dy * dy);
+        self.dx_min = self.dx_min.min(dx);
+        self.dx_max = self.dx_max.max(dx);
+    }
+
+    /// Adds a moving non-fluid (fiber) particle displaced by (dx, dy) [m].
+    #[inline(always)]
+    pub fn add_other(&mut self, dx: f64, dy: f64) {
+        self.other2 = self.other2.max(dx * dx + dy * dy);
+    }
+
+    /// A single fluid particle (see [`Moved::add_fluid`]).
+    pub fn fluid(dx: f64, dy: f64, shift: f64) -> Moved {
+        let mut m = Moved::NONE;
+        m.add_fluid(dx, dy, shift);
+        m
+    }
+
+    /// A single moving non-fluid particle (see [`Moved::add_other`]).
+    pub fn other(dx: f64, dy: f64) -> Moved {
+        let mut m = Moved::NONE;
+        m.add_other(dx, dy);
+        m
+    }
+
+    /// Both sets of particles. Only max and min: the result does not depend on the order.
+    #[inline(always)]
+    pub fn join(self, b: Moved) -> Moved {
+        Moved {
+            fluid_shifted2: self.fluid_shifted2.max(b.fluid_shifted2),
+            fluid2: self.fluid2.max(b.fluid2),
+            other2: self.other2.max(b.other2),
+            dx_min: self.dx_min.min(b.dx_min),
+            dx_max: self.dx_max.max(b.dx_max),
+        }
+    }
+
+    /// True while no unlisted pair can have come closer than the support: every bound of the
+    /// type documentation below `skin` [m].
+    pub fn within(&self, skin: f64) -> bool {
+        let (fs, f, o) = (
+            self.fluid_shifted2.sqrt(),
+            self.fluid2.sqrt(),
+            self.other2.sqrt(),
+        );
+        2.0 * fs < skin && f + o < skin && 2.0 * o < skin
+    }
 }
 
 /// Mirror walls for the image list: the channel height [m].
@@ -107,8 +196,11 @@ pub struct ImageWalls {
 pub struct PairBands {
     /// support + skin [m].
     cutoff: f64,
-    /// Rebuild when a particle has moved this far [m] (half the skin).
-    trigger: f64,
+    /// cutoff − support [m].
+    skin: f64,
+    /// The common x-displacement [m] the fluid's displacements are measured from ([`Moved`]):
+    /// zero at a build, then the midpoint of the fluid's x-displacements at the last check.
+    shift: f64,
     bands: Vec<Band>,
     /// Positions at the last build, in the storage order of that build [m].
     x0: Vec<f64>,
@@ -124,7 +216,8 @@ impl PairBands {
         assert!(support > 0.0 && skin >= 0.0);
         Self {
             cutoff: support + skin,
-            trigger: 0.5 * skin,
+            skin,
+            shift: 0.0,
             bands: Vec::new(),
             x0: Vec::new(),
             y0: Vec::new(),
@@ -166,10 +259,27 @@ impl PairBands {
         (&self.x0, &self.y0)
     }
 
-    /// The squared distance [m²] a particle may move from where it was at the last build
-    /// before the list must be rebuilt.
-    pub fn trigger2(&self) -> f64 {
-        self.trigger * self.trigger
+    /// The common x-displacement [m] the fluid's displacements are measured from ([`Moved`]).
+    pub fn shift(&self) -> f64 {
+        self.shift
+    }
+
+    /// Sets the shift (restoring a checkpoint).
+    pub fn set_shift(&mut self, shift: f64) {
+        self.shift = shift;
+    }
+
+    /// Whether the list still holds every pair within the support after the particles moved
+    /// by `moved` since the build (measured with [`PairBands::shift`]); if so, the shift for
+    /// the next check becomes the midpoint of the fluid's x-displacements.
+    pub fn still_valid(&mut self, moved: &Moved) -> bool {
+        if !moved.within(self.skin) {
+            return false;
+        }
+        if moved.dx_min <= moved.dx_max {
+            self.shift = 0.5 * (moved.dx_min + moved.dx_max);
+        }
+        true
     }
 
     /// Lists the pairs of particles `p` at positions (`x`, `y`) (the positions the grid was
@@ -254,6 +364,7 @@ impl PairBands {
         self.y0.extend_from_slice(y);
         self.inv_mass.clear();
         self.inv_mass.extend(p.mass.iter().map(|m| 1.0 / m));
+        self.shift = 0.0;
         self.builds += 1;
     }
 
@@ -346,6 +457,101 @@ mod tests {
                 prop_assert_eq!(&*l, &reference[a]);
             }
         }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        /// While `Moved::within` holds, no pair that was beyond the cutoff at the build (real
+        /// pairs of any kinds but wall–wall, and fluid particles with the mirror images of fluid
+        /// particles in y = 0) has come inside the support: the list is complete.
+        #[test]
+        fn moved_within_skin_keeps_the_list_complete(
+            pts in prop::collection::vec(
+                (0.0f64..0.012, 0.0f64..0.006, 0u8..3, -1.0f64..1.0, -1.0f64..1.0), 2..80),
+            bulk in -0.0012f64..0.0012,
+            spread in 0.0f64..0.001,
+            offset in -0.0004f64..0.0004,
+        ) {
+            let (support, skin) = (0.004, 0.001);
+            let shift = bulk + offset;
+            let kind = |k: u8| match k { 0 => Kind::Fluid, 1 => Kind::Wall, _ => Kind::Fiber };
+            // Fluid moves with the bulk plus a spread, fibers by the spread, walls not at all.
+            let disp: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|&(_, _, k, ex, ey)| match kind(k) {
+                    Kind::Fluid => (bulk + spread * ex, spread * ey),
+                    Kind::Wall => (0.0, 0.0),
+                    Kind::Fiber => (spread * ex, spread * ey),
+                })
+                .collect();
+            let moved_by = |disp: &[(f64, f64)], shift: f64| {
+                pts.iter().zip(disp).fold(Moved::NONE, |m, (q, &(dx, dy))| {
+                    m.join(match kind(q.2) {
+                        Kind::Fluid => Moved::fluid(dx, dy, shift),
+                        Kind::Wall => Moved::NONE,
+                        Kind::Fiber => Moved::other(dx, dy),
+                    })
+                })
+            };
+            // Scale the motion to the largest that `within` accepts (found by bisection on
+            // `within` itself): the hardest case for the claim.
+            let scaled = |k: f64| -> Vec<(f64, f64)> {
+                disp.iter().map(|d| (d.0 * k, d.1 * k)).collect()
+            };
+            let (mut lo, mut hi) = (0.0, 1e3);
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if moved_by(&scaled(mid), shift * mid).within(skin) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            prop_assume!(lo < 1e3);
+            let disp = scaled(lo);
+            let dist = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).hypot(a.1 - b.1);
+            for (i, a) in pts.iter().enumerate() {
+                for (j, b) in pts.iter().enumerate() {
+                    let (ka, kb) = (kind(a.2), kind(b.2));
+                    let (a0, b0) = ((a.0, a.1), (b.0, b.1));
+                    let a1 = (a.0 + disp[i].0, a.1 + disp[i].1);
+                    let b1 = (b.0 + disp[j].0, b.1 + disp[j].1);
+                    if i != j && !(ka == Kind::Wall && kb == Kind::Wall) {
+                        prop_assert!(dist(a0, b0) <= support + skin || dist(a1, b1) > support);
+                    }
+                    if ka != Kind::Wall && kb == Kind::Fluid {
+                        let (m0, m1) = ((b0.0, -b0.1), (b1.0, -b1.1));
+                        prop_assert!(dist(a0, m0) <= support + skin || dist(a1, m1) > support);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn moved_shift_and_walls_loosen_the_criterion() {
+        let skin = 1.0;
+        // A uniform drift of 0.9 skins: fluid pairs keep their distances, but a fluid–wall
+        // pair may have closed by 0.9: still valid.
+        let bulk = Moved::fluid(0.9, 0.0, 0.9).join(Moved::fluid(0.9, 0.0, 0.9));
+        assert!(bulk.within(skin));
+        // Two fluid particles 0.6 skins each either side of the shift may have closed by 1.2.
+        assert!(!Moved::fluid(0.6, 0.0, 0.0)
+            .join(Moved::fluid(-0.6, 0.0, 0.0))
+            .within(skin));
+        // Without the shift the fluid bound is 1.8 skins: stale.
+        assert!(!Moved::fluid(0.9, 0.0, 0.0).within(skin));
+        // Past a whole skin a fluid particle may have reached a wall particle.
+        assert!(!Moved::fluid(1.01, 0.0, 1.01).within(skin));
+        // A fiber particle moving 0.3 towards fluid moving 0.8.
+        assert!(!Moved::fluid(0.8, 0.0, 0.8)
+            .join(Moved::other(-0.3, 0.0))
+            .within(skin));
+        // The next shift is the midpoint of the fluid's x-displacements.
+        let mut pairs = PairBands::new(4.0, skin);
+        let m = Moved::fluid(0.2, 0.0, 0.0).join(Moved::fluid(0.4, 0.0, 0.0));
+        assert!(pairs.still_valid(&m));
+        assert!((pairs.shift() - 0.3).abs() < 1e-15);
     }
 
     #[test]

@@ -30,6 +30,10 @@ pub struct SimState {
     /// The positions the pair list was built on (storage order) [m]: resuming rebuilds the
     /// same list, so the resumed run is bit-identical.
     pub pair_origin: (Vec<f64>, Vec<f64>),
+    /// The pair list's shift at the checkpoint [m] ([`crate::neighbors::pairs::Moved`]);
+    /// absent (zero) in checkpoints written before it existed.
+    #[serde(default)]
+    pub pair_shift: f64,
 }
 
 /// The state of the run loop and its writers.
@@ -193,6 +197,7 @@ mod tests {
                 dt_limit: DtLimit::Acoustic,
                 impulses: Default::default(),
                 pair_origin: Default::default(),
+                pair_shift: 0.0,
             },
             run: RunnerState {
                 next_sample: 0.6,
