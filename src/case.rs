@@ -1065,6 +1065,30 @@ impl Case {
                     ),
                 ));
             }
+            // Fiber particles are SPH particles among the fluid's (physics.md §2.9): one on
+            // (or next to) a fluid lattice point ((i+½)dx, (j+½)dx) would overlap a fluid
+            // particle. The built-in cases put the fiber between two lattice columns.
+            if self.fluid.enabled {
+                let off = |v: f64| {
+                    let f = v / d.dx - 0.5;
+                    (f - f.round()).abs() * d.dx
+                };
+                if let Some((x, y)) = layout
+                    .positions
+                    .iter()
+                    .find(|q| off(q.0).hypot(off(q.1)) < 0.25 * d.dx)
+                {
+                    return Err(c.fail(
+                        &key("center"),
+                        format!("{:?}", fc.center),
+                        format!(
+                            "a fiber particle at ({x:.4e}, {y:.4e}) m lies within 0.25 dx of \
+                             a fluid particle (fluid sits at ((i+½)dx, (j+½)dx)); put the \
+                             fiber between lattice columns, e.g. x = i·dx"
+                        ),
+                    ));
+                }
+            }
         }
         let g = &self.guards;
         c.within("guards.density_min", g.density_min, 0.0, 1.0, true)?;

@@ -451,6 +451,30 @@ impl Simulation {
         w
     }
 
+    /// The pairs within the kernel support, at the current positions and at the mid-step
+    /// positions the density pass uses, that the pair list lacks (brute force, O(N²)): a check
+    /// for tests that the rebuild criterion keeps the list complete.
+    #[doc(hidden)]
+    pub fn pair_list_misses(&self) -> usize {
+        if !self.case.fluid.enabled {
+            return 0;
+        }
+        let p = &self.particles;
+        let (support, length) = (self.model.kernel.support(), self.case.domain.length);
+        let walls = self.image_walls();
+        let half = 0.5 * self.dt;
+        let xm: Vec<f64> = p.x.iter().zip(&p.vx).map(|(x, v)| x - half * v).collect();
+        let ym: Vec<f64> = p.y.iter().zip(&p.vy).map(|(y, v)| y - half * v).collect();
+        let m = self
+            .pairs
+            .missing_pairs(p, &p.x, &p.y, support, length, walls);
+        m.len()
+            + self
+                .pairs
+                .missing_pairs(p, &xm, &ym, support, length, walls)
+                .len()
+    }
+
     /// Runs the two pair loops of a step (Eq. 9 density pass, Eqs. 12–13 momentum pass) at the
     /// current state without advancing it: for micro benchmarks and profiling (`benches/`).
     pub fn pair_passes(&mut self) {

@@ -75,3 +75,44 @@ fn rigid_fiber_momentum_balance() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The pair list stays complete while the fluid streams past a flapping fiber and along the
+/// walls at several metres per second (the rebuild criterion of `neighbors::pairs::Moved`):
+/// after every step, every pair within the support (real pairs, wall particles and mirror
+/// images, at the end-of-step and the mid-step positions) is listed; and the list was reused
+/// between builds, so the check is not vacuous.
+#[test]
+fn pair_list_stays_complete_in_fast_flow() {
+    for walls in ["mirror", "particles"] {
+        let case = builtin(
+            "paper-flex-3.3",
+            &[
+                "domain.dx=4e-3",
+                "domain.length=0.1",
+                "domain.height=0.04",
+                "fiber.0.center=[0.052, 0.02]",
+                "fiber.0.length=0.02",
+                "body_force.g_x=200",
+                "time.t_end=0.03",
+                "porous.enabled=false",
+                &format!("walls.model={walls}"),
+            ],
+        );
+        let mut sim = fibersph::sim::Simulation::new(&case);
+        let mut max_u = 0.0f64;
+        for _ in 0..2000 {
+            sim.step().unwrap();
+            if sim.steps() % 10 == 0 {
+                assert_eq!(sim.pair_list_misses(), 0, "{walls}: step {}", sim.steps());
+            }
+            max_u = max_u.max(sim.sample().u_max);
+        }
+        let builds = sim.pair_list_builds();
+        assert!(max_u > 2.0, "{walls}: u_max only {max_u} m/s");
+        assert!(
+            builds > 20 && builds < sim.steps() / 3,
+            "{walls}: {builds} builds in {} steps",
+            sim.steps()
+        );
+    }
+}

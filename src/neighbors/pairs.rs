@@ -368,6 +368,64 @@ impl PairBands {
         self.builds += 1;
     }
 
+    /// The pairs closer than `support` [m] at positions (`x`, `y`) that the list lacks: real
+    /// pairs (but wall–wall) and, with `walls`, a non-wall particle with the mirror image of a
+    /// fluid particle. Brute force over all pairs (O(N²)): a check for tests.
+    #[doc(hidden)]
+    pub fn missing_pairs(
+        &self,
+        p: &Particles,
+        x: &[f64],
+        y: &[f64],
+        support: f64,
+        length: f64,
+        walls: Option<ImageWalls>,
+    ) -> Vec<(usize, usize)> {
+        use std::collections::HashSet;
+        let mut real = HashSet::new();
+        let mut images = HashSet::new();
+        for band in &self.bands {
+            for a in band.start..band.end {
+                for &e in band.partners(a) {
+                    real.insert((a, (e & INDEX) as usize));
+                }
+                for &e in band.images(a) {
+                    images.insert((a, e));
+                }
+            }
+        }
+        let s2 = support * support;
+        let mut missing = Vec::new();
+        for a in 0..p.len() {
+            for b in a + 1..p.len() {
+                if p.kind[a] == Kind::Wall && p.kind[b] == Kind::Wall {
+                    continue;
+                }
+                let (dx, dy) = (min_image(x[a] - x[b], length), y[a] - y[b]);
+                if dx * dx + dy * dy < s2 && !real.contains(&(a, b)) {
+                    missing.push((a, b));
+                }
+            }
+            let Some(w) = walls else { continue };
+            if p.kind[a] == Kind::Wall {
+                continue;
+            }
+            for b in 0..p.len() {
+                if p.kind[b] != Kind::Fluid {
+                    continue;
+                }
+                for (wall_y, flag) in [(0.0, 0), (w.height, IMAGE_TOP)] {
+                    let dx = min_image(x[a] - x[b], length);
+                    let dy = y[a] - (2.0 * wall_y - y[b]);
+                    if dx * dx + dy * dy < s2 && !images.contains(&(a, b as u32 | flag)) {
+                        missing.push((a, b));
+                    }
+                }
+            }
+        }
+        missing
+    }
+
     /// Runs `f(band, window)` for every band, in two phases (even bands, then odd bands) with
     /// the bands of a phase in parallel; `window` gives access to `out` from the band's start
     /// to its reach. `f`'s result for band k goes to `results[k]`.
