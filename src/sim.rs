@@ -23,8 +23,11 @@ const CELL_REACH: usize = 2;
 /// when two particles may have closed the skin (see [`crate::neighbors::pairs::Moved`]).
 pub const SKIN_OVER_H: f64 = 0.1;
 
-/// Particles per task of the per-particle passes of a step (each task a plain loop).
-const CHUNK: usize = 2048;
+/// Particles per task of the per-particle passes of a step (each task a plain loop). The
+/// passes are per particle (with only max and min reductions), so the split does not change
+/// the results; 1024 measured best on the 9,000-particle demo on 2 threads (2048, 4096 and two
+/// tasks per thread were 10–40 % slower in these passes).
+const CHUNK: usize = 1024;
 
 /// Largest fiber segment stretch |r/r⁰ − 1| before the run stops.
 const MAX_STRETCH: f64 = 0.05;
@@ -555,11 +558,8 @@ impl Simulation {
                 g,
                 &mut self.wall_buf,
             );
-        } else {
-            let p = &mut self.particles;
-            p.visc_vx.copy_from_slice(&p.vx);
-            p.visc_vy.copy_from_slice(&p.vy);
         }
+        // With mirror walls the momentum pass takes the viscous velocities from v itself.
         self.momentum_pass(g);
         lap(&mut t0, &mut self.times.forces);
         if !self.fibers.is_empty() {
@@ -580,6 +580,7 @@ impl Simulation {
         let dt = self.dt;
         let length = self.case.domain.length;
         let (rho0, c2) = (self.model.rho0, self.model.c2);
+        let chunk = CHUNK;
         // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
         //    pair list was built.
         let moved = {
@@ -589,19 +590,19 @@ impl Simulation {
             let listed = x0.len() == p.x.len();
             // Chunks with a plain loop each: the per-chunk state stays in registers.
             let moved = (
-                p.x.par_chunks_mut(CHUNK),
-                p.y.par_chunks_mut(CHUNK),
-                p.vx.par_chunks_mut(CHUNK),
-                p.vy.par_chunks_mut(CHUNK),
-                p.ax.par_chunks(CHUNK),
-                p.ay.par_chunks(CHUNK),
-                p.kind.par_chunks(CHUNK),
+                p.x.par_chunks_mut(chunk),
+                p.y.par_chunks_mut(chunk),
+                p.vx.par_chunks_mut(chunk),
+                p.vy.par_chunks_mut(chunk),
+                p.ax.par_chunks(chunk),
+                p.ay.par_chunks(chunk),
+                p.kind.par_chunks(chunk),
             )
                 .into_par_iter()
                 .enumerate()
                 .map(|(c, (xs, ys, vxs, vys, axs, ays, kinds))| {
                     let mut m = Moved::NONE;
-                    let base = c * CHUNK;
+                    let base = c * chunk;
                     for k in 0..xs.len() {
                         if kinds[k] == Kind::Wall {
                             continue;
@@ -652,21 +653,21 @@ impl Simulation {
             let p = &mut self.particles;
             let d = &self.density_rates;
             (
-                p.rho.par_chunks_mut(CHUNK),
-                p.p.par_chunks_mut(CHUNK),
-                p.drho.par_chunks_mut(CHUNK),
-                p.vx.par_chunks_mut(CHUNK),
-                p.vy.par_chunks_mut(CHUNK),
-                p.p_over_rho2.par_chunks_mut(CHUNK),
-                p.inv_rho.par_chunks_mut(CHUNK),
-                p.ax.par_chunks(CHUNK),
-                p.ay.par_chunks(CHUNK),
-                p.kind.par_chunks(CHUNK),
+                p.rho.par_chunks_mut(chunk),
+                p.p.par_chunks_mut(chunk),
+                p.drho.par_chunks_mut(chunk),
+                p.vx.par_chunks_mut(chunk),
+                p.vy.par_chunks_mut(chunk),
+                p.p_over_rho2.par_chunks_mut(chunk),
+                p.inv_rho.par_chunks_mut(chunk),
+                p.ax.par_chunks(chunk),
+                p.ay.par_chunks(chunk),
+                p.kind.par_chunks(chunk),
             )
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(c, (rho, pp, drho, vx, vy, por2, irho, ax, ay, kind))| {
-                    let d = &d[c * CHUNK..c * CHUNK + rho.len()];
+                    let d = &d[c * chunk..c * chunk + rho.len()];
                     for k in 0..rho.len() {
                         if kind[k] == Kind::Wall {
                             // Wall particles keep ρ and p (Adami walls set both later).
@@ -706,17 +707,17 @@ impl Simulation {
             (None, y) => y,
         };
         let (v2, a2, bad) = (
-            p.vx.par_chunks_mut(CHUNK),
-            p.vy.par_chunks_mut(CHUNK),
-            p.ax.par_chunks_mut(CHUNK),
-            p.ay.par_chunks_mut(CHUNK),
-            p.rho.par_chunks(CHUNK),
-            p.kind.par_chunks(CHUNK),
+            p.vx.par_chunks_mut(chunk),
+            p.vy.par_chunks_mut(chunk),
+            p.ax.par_chunks_mut(chunk),
+            p.ay.par_chunks_mut(chunk),
+            p.rho.par_chunks(chunk),
+            p.kind.par_chunks(chunk),
         )
             .into_par_iter()
             .enumerate()
             .map(|(c, (vx, vy, ax, ay, rho, kind))| {
-                let base = c * CHUNK;
+                let base = c * chunk;
                 let (mut v2, mut a2, mut bad): (f64, f64, Bad) = (0.0, 0.0, None);
                 for k in 0..vx.len() {
                     if kind[k] == Kind::Wall {

@@ -38,14 +38,25 @@ struct Side {
     cohesion: f64,
 }
 
+/// The velocities of the viscous term: with mirror walls every particle's own velocity, with
+/// wall particles `visc_v` (the Adami wall velocities, the fluid's own).
 #[inline(always)]
-fn side(p: &Particles, i: usize) -> Side {
+fn viscous_velocities<'a>(m: &FluidModel, p: &'a Particles) -> (&'a [f64], &'a [f64]) {
+    if m.mirror.is_some() {
+        (&p.vx, &p.vy)
+    } else {
+        (&p.visc_vx, &p.visc_vy)
+    }
+}
+
+#[inline(always)]
+fn side(p: &Particles, vv: (&[f64], &[f64]), i: usize) -> Side {
     Side {
         mass: p.mass[i],
         inv_rho: p.inv_rho[i],
         p_over_rho2: p.p_over_rho2[i],
-        visc_vx: p.visc_vx[i],
-        visc_vy: p.visc_vy[i],
+        visc_vx: vv.0[i],
+        visc_vy: vv.1[i],
         cohesion: p.cohesion[i],
     }
 }
@@ -281,11 +292,12 @@ pub fn compute_rates(
         scratch: &mut [Forces],
     ) {
         let (x, y, kind, inv_mass) = (&p.x, &p.y, &p.kind, &pairs.inv_mass);
+        let vv = viscous_velocities(m, p);
         let support2 = m.kernel.support().powi(2);
         pairs.sweep(out, scratch, |band: &Band, w: &mut Window<Rate>| {
             let mut forces = Forces::default();
             for a in band.start..band.end {
-                let sa = side(p, a);
+                let sa = side(p, vv, a);
                 let (xa, ya, inv_ma) = (x[a], y[a], inv_mass[a]);
                 let (mut fx, mut fy) = (0.0, 0.0);
                 for &e in band.partners(a) {
@@ -297,7 +309,7 @@ pub fn compute_rates(
                     if r2 >= support2 {
                         continue;
                     }
-                    let parts = pair_force::<COHESION>(m, &sa, &side(p, b), dx, dy, r2);
+                    let parts = pair_force::<COHESION>(m, &sa, &side(p, vv, b), dx, dy, r2);
                     let [tx, ty] = total(&parts);
                     fx += tx;
                     fy += ty;
