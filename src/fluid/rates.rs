@@ -148,12 +148,13 @@ pub fn compute_density_rates(
     half_dt: f64,
     out: &mut Vec<f64>,
 ) {
-    out.clear();
+    // The sums start from zero in the sweep itself (no fill pass).
     out.resize(p.len(), 0.0);
     // No per-band result (a vector of a zero-sized type does not allocate).
     let mut none = vec![(); pairs.len()];
     let (x, y, vx, vy, mass) = (&p.x, &p.y, &p.vx, &p.vy, &p.mass);
-    pairs.sweep(out, &mut none, |band: &Band, w: &mut Window<f64>| {
+    let zero = |_: usize, d: &mut f64| *d = 0.0;
+    pairs.sweep_from(out, &mut none, zero, |band: &Band, w: &mut Window<f64>| {
         for a in band.start..band.end {
             let (xa, ya, vxa, vya, ma) = (x[a], y[a], vx[a], vy[a], mass[a]);
             let mut d = 0.0;
@@ -288,13 +289,22 @@ pub fn compute_rates(
         pairs: &PairBands,
         p: &Particles,
         length: f64,
+        g: (f64, f64),
         out: &mut [Rate],
         scratch: &mut [Forces],
     ) {
         let (x, y, kind, inv_mass) = (&p.x, &p.y, &p.kind, &pairs.inv_mass);
         let vv = viscous_velocities(m, p);
         let support2 = m.kernel.support().powi(2);
-        pairs.sweep(out, scratch, |band: &Band, w: &mut Window<Rate>| {
+        // The sums start from the body force (zero for walls).
+        let start = |i: usize, r: &mut Rate| {
+            *r = if kind[i] == Kind::Wall {
+                Rate::default()
+            } else {
+                Rate { ax: g.0, ay: g.1 }
+            };
+        };
+        pairs.sweep_from(out, scratch, start, |band: &Band, w: &mut Window<Rate>| {
             let mut forces = Forces::default();
             for a in band.start..band.end {
                 let sa = side(p, vv, a);
@@ -354,24 +364,13 @@ pub fn compute_rates(
             forces
         });
     }
-    // The sums start from the body force (zero for walls).
     out.resize(p.len(), Rate::default());
-    out.par_iter_mut()
-        .zip(p.kind.par_iter())
-        .with_min_len(4096)
-        .for_each(|(r, k)| {
-            *r = if *k == Kind::Wall {
-                Rate::default()
-            } else {
-                Rate { ax: g.0, ay: g.1 }
-            };
-        });
     scratch.clear();
     scratch.resize(pairs.len(), Forces::default());
     if m.cohesion.is_some() {
-        sweep::<true>(m, pairs, p, length, out, scratch);
+        sweep::<true>(m, pairs, p, length, g, out, scratch);
     } else {
-        sweep::<false>(m, pairs, p, length, out, scratch);
+        sweep::<false>(m, pairs, p, length, g, out, scratch);
     }
     // Wall particles (fixed) gathered their pair reactions: they have no acceleration.
     if m.mirror.is_none() {

@@ -435,6 +435,20 @@ impl PairBands {
         results: &mut [R],
         f: impl Fn(&Band, &mut Window<T>) -> R + Sync,
     ) {
+        self.sweep_from(out, results, |_, _| {}, f);
+    }
+
+    /// [`PairBands::sweep`], with `init(i, &mut out[i])` run on every element first: by the
+    /// phase-0 task whose window holds it, before that task's `f` (the windows of the even
+    /// bands cover all particles, and nothing else writes there before), so the start values
+    /// cost no pass of their own.
+    pub fn sweep_from<T: Send, R: Send>(
+        &self,
+        out: &mut [T],
+        results: &mut [R],
+        init: impl Fn(usize, &mut T) + Sync,
+        f: impl Fn(&Band, &mut Window<T>) -> R + Sync,
+    ) {
         let nb = self.bands.len();
         assert!(results.len() >= nb);
         assert!(self.bands.last().map_or(0, |b| b.end) <= out.len());
@@ -451,6 +465,11 @@ impl PairBands {
                 let slice = unsafe {
                     std::slice::from_raw_parts_mut(data.0.add(band.start), band.reach - band.start)
                 };
+                if phase == 0 {
+                    for (k, v) in slice.iter_mut().enumerate() {
+                        init(band.start + k, v);
+                    }
+                }
                 let mut window = Window {
                     base: band.start,
                     data: slice,
