@@ -149,6 +149,33 @@ enum ValidateCase {
         #[arg(long, default_value_t = 0.05)]
         tolerance: f64,
     },
+    /// dt = "auto" against a smaller acoustic number and the paper's fixed dt on a coupled
+    /// case (by default the 3.3 cm fiber, dx = 2 mm, 0.2 m channel, to t = 0.5 s), beside the
+    /// run-to-run scatter (the fiber moved by 1e-9 m). About 8 minutes on 2 cores.
+    Timestep {
+        /// The case (name or TOML file).
+        #[arg(long, default_value = "paper-flex-3.3")]
+        case: String,
+        /// Overrides, after the study's own (domain.dx=2e-3, domain.length=0.2,
+        /// time.t_end=0.5, output.vtk_every=0).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The fixed time step compared [s] (the paper's).
+        #[arg(long, default_value_t = 1e-6)]
+        dt: f64,
+        /// Where the runs go (finished runs of the same case are kept and reused).
+        #[arg(long, default_value = "runs/validate-timestep")]
+        out: PathBuf,
+        /// Window of the drag means [s].
+        #[arg(long, default_value_t = 0.1)]
+        window: f64,
+        /// Allowed relative difference of u_mean and of the mean drag [-] (the coupling
+        /// issue's 1 %).
+        #[arg(long, default_value_t = 0.01)]
+        tolerance: f64,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
 }
 
 /// The progress bar, when one is shown, so that log lines print above it.
@@ -720,7 +747,183 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             );
             Ok(if ok { 0 } else { 1 })
         }
+        ValidateCase::Timestep {
+            case,
+            set,
+            dt,
+            out,
+            window,
+            tolerance,
+            threads,
+        } => cmd_validate_timestep(&case, set, dt, &out, window, tolerance, threads),
     }
+}
+
+/// `fibersph validate timestep` (see [`fibersph::validate::timestep`]).
+fn cmd_validate_timestep(
+    spec: &str,
+    set: Vec<String>,
+    dt: f64,
+    out: &Path,
+    window: f64,
+    tolerance: f64,
+    threads: Option<usize>,
+) -> Result<i32> {
+    use fibersph::analysis::Table;
+    use fibersph::paper::{self, CaseState};
+    use fibersph::validate::timestep::{compare, worst, NUDGE};
+    let threads = set_threads(threads)?;
+    let mut base: Vec<String> = [
+        "domain.dx=2e-3",
+        "domain.length=0.2",
+        "time.t_end=0.5",
+        "output.vtk_every=0",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    base.extend(set);
+    let reference = load(spec, &base)?.case;
+    let Some(fiber) = reference.fiber.first() else {
+        eprintln!("error: {spec}: the time-step study needs a case with a fiber");
+        return Ok(2);
+    };
+    let fiber_length = fiber.length;
+    let with = |extra: &str| -> Result<case::Case> {
+        let mut s = base.clone();
+        s.push(extra.to_string());
+        Ok(load(spec, &s)?.case)
+    };
+    let mut nudged = reference.clone();
+    nudged.fiber[0].center[0] += NUDGE;
+    let variants = [
+        ("auto", reference.clone()),
+        ("scatter", nudged),
+        (
+            "cfl-half",
+            with(&format!("time.cfl={}", 0.5 * reference.time.cfl))?,
+        ),
+        ("dt-fixed", with(&format!("time.dt={dt}"))?),
+    ];
+    let interrupt = interrupt_flag();
+    for (name, case) in &variants {
+        let dir = out.join(name);
+        if let Ok(old) = std::fs::read_to_string(dir.join("case.toml")) {
+            // Compared as cases (keys added since, at their defaults, do not count).
+            let same = case::parse(&old, name, &[]).is_ok_and(|c| c == *case);
+            if !same {
+                eprintln!(
+                    "error: {} holds a run of another case; choose another --out or remove it",
+                    dir.display()
+                );
+                return Ok(2);
+            }
+        }
+        let cfg = RunConfig {
+            out_dir: dir.clone(),
+            threads,
+            interrupt: Some(interrupt.clone()),
+        };
+        let state = paper::state_of(&dir);
+        eprintln!(
+            "{name}: {}",
+            match state {
+                CaseState::Done => "finished earlier, kept",
+                CaseState::Resume => "resuming from its checkpoint",
+                CaseState::Fresh => "running",
+            }
+        );
+        let mut rep = Reporter::new();
+        let result = match state {
+            CaseState::Done => continue,
+            CaseState::Resume => on_pool(|| run::resume(&cfg, &mut |p| rep.update(p))),
+            CaseState::Fresh => on_pool(|| run::run(case, &cfg, &mut |p| rep.update(p))),
+        };
+        rep.finish();
+        if let Err(e) = result {
+            return report(Err(e), &dir);
+        }
+    }
+    let table = |name: &str| Table::read(&out.join(name).join("series.csv"));
+    let reference_table = table("auto")?;
+    let t_end = reference.time.t_end;
+    let marks: Vec<f64> = (1..)
+        .map(|k| k as f64 * window)
+        .take_while(|t| *t <= t_end + 1e-9)
+        .collect();
+    println!(
+        "time-step study of {spec} (dx = {} m, to t = {t_end} s): each run against dt = auto",
+        reference.domain.dx
+    );
+    println!(
+        "{:>10} {:>7} {:>10} {:>9} {:>11} {:>9} {:>10}",
+        "variant", "t [s]", "u [m/s]", "du", "drag [N/m]", "ddrag", "end / L"
+    );
+    let mut all = Vec::new();
+    let mut summary = Vec::new();
+    for (name, _) in &variants[1..] {
+        let d = compare(
+            name,
+            &reference_table,
+            &table(name)?,
+            &marks,
+            window,
+            fiber_length,
+        )?;
+        for x in &d {
+            println!(
+                "{:>10} {:>7.3} {:>10.5} {:>+8.2}% {:>11.4} {:>+8.2}% {:>10.4}",
+                name,
+                x.t,
+                x.u,
+                100.0 * x.du(),
+                x.drag,
+                100.0 * x.ddrag(),
+                x.end_shift
+            );
+        }
+        summary.push((name.to_string(), worst(&d)));
+        all.extend(d);
+    }
+    println!("largest differences from dt = auto (u_mean, drag over {window} s, fiber end / L):");
+    for (name, (du, dd, de)) in &summary {
+        println!(
+            "  {name:>10}: {:.2} %, {:.2} %, {:.4}",
+            100.0 * du,
+            100.0 * dd,
+            de
+        );
+    }
+    let fixed = summary.iter().find(|s| s.0 == "dt-fixed").map(|s| s.1);
+    let scatter = summary.iter().find(|s| s.0 == "scatter").map(|s| s.1);
+    let ok = fixed.is_some_and(|(du, dd, _)| du < tolerance && dd < tolerance);
+    if let (Some(f), Some(s)) = (fixed, scatter) {
+        println!(
+            "dt = {dt:e} s against auto: {} the {:.0} % asked; the scatter alone (fiber moved \
+             {NUDGE:e} m) gives {:.2} % / {:.2} %",
+            if ok { "within" } else { "NOT within" },
+            100.0 * tolerance,
+            100.0 * s.0,
+            100.0 * s.1
+        );
+        let _ = f;
+    }
+    let json = serde_json::json!({
+        "case": spec,
+        "window_s": window,
+        "tolerance": tolerance,
+        "dt_fixed_s": dt,
+        "differences": all,
+        "within_tolerance": ok,
+    });
+    let path = out.join("timestep.json");
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&json).expect("serialisable"),
+    )
+    .map_err(|e| fibersph::Error::io(&path, e))?;
+    println!("wrote {}", path.display());
+    Ok(if ok { 0 } else { 1 })
 }
 
 fn main() {
