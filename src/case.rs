@@ -454,32 +454,6 @@ pub struct Time {
     /// Force number: dt ≤ force_number·√(h/|a|max). Default 0.25. Range (0, 1].
     #[serde(default = "d_cfl")]
     pub force_number: f64,
-    /// The integrator ([`crate::integrate`]): "kdk" (default; kick–drift–kick with the density
-    /// advanced like a position, two pair loops per step) or "verlet" (the Verlet scheme of
-    /// DualSPHysics, one pair loop per step).
-    #[serde(default)]
-    pub scheme: Scheme,
-    /// With "verlet": every this many steps one step is a forward-Euler step that decouples
-    /// the two interleaved leapfrog sequences. Default 40 (DualSPHysics' VerletSteps). ≥ 1.
-    #[serde(default = "d_verlet_every")]
-    pub verlet_euler_every: u32,
-}
-
-/// The time integrator (see [`crate::integrate`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Scheme {
-    /// Kick–drift–kick velocity Verlet with ρ advanced like a position (two pair loops).
-    #[default]
-    Kdk,
-    /// Verlet of Monaghan (1989) / DualSPHysics: v^{n+1} = v^{n−1} + 2Δt a^n,
-    /// x^{n+1} = x^n + Δt v^n + ½Δt² a^n, ρ^{n+1} = ρ^{n−1} + 2Δt ρ̇^n, with a forward-Euler
-    /// step every `verlet_euler_every` steps (one pair loop).
-    Verlet,
-}
-
-fn d_verlet_every() -> u32 {
-    40
 }
 
 /// What is written and how often (intervals in simulated time).
@@ -954,13 +928,6 @@ impl Case {
         c.within("time.cfl", t.cfl, 0.0, 1.0, true)?;
         c.within("time.viscous_number", t.viscous_number, 0.0, 1.0, true)?;
         c.within("time.force_number", t.force_number, 0.0, 1.0, true)?;
-        if t.verlet_euler_every == 0 {
-            return Err(c.fail(
-                "time.verlet_euler_every",
-                t.verlet_euler_every,
-                "allowed range: ≥ 1",
-            ));
-        }
         if let DtSetting::Fixed(dt) = t.dt {
             c.positive("time.dt", dt)?;
             let limit = t.cfl * h / f.sound_speed;

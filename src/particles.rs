@@ -52,14 +52,6 @@ pub struct Particles {
     pub kind: Vec<Kind>,
     /// Creation index, stable under reordering.
     pub id: Vec<u32>,
-    /// The previous step's velocity and density, for the Verlet scheme ([`crate::integrate`]);
-    /// absent (empty) in checkpoints written before it existed, and unused by "kdk".
-    #[serde(default)]
-    pub vx_prev: Vec<f64>,
-    #[serde(default)]
-    pub vy_prev: Vec<f64>,
-    #[serde(default)]
-    pub rho_prev: Vec<f64>,
 }
 
 impl Particles {
@@ -93,9 +85,6 @@ impl Particles {
         self.inv_rho.push(1.0 / rho);
         self.kind.push(kind);
         self.id.push(id);
-        self.vx_prev.push(0.0);
-        self.vy_prev.push(0.0);
-        self.rho_prev.push(rho);
     }
 
     /// Recomputes `p_over_rho2` and `inv_rho` of particle i from its p and ρ.
@@ -140,9 +129,6 @@ impl Particles {
             &mut self.cohesion,
             &mut self.ax,
             &mut self.ay,
-            &mut self.vx_prev,
-            &mut self.vy_prev,
-            &mut self.rho_prev,
         ] {
             apply(arr, perm, moved, sparse, &mut scratch.f);
         }

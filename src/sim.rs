@@ -4,10 +4,9 @@
 use crate::boundary::periodic::wrap;
 use crate::boundary::porous::PorousLayer;
 use crate::boundary::walls::{self, MirrorWalls, WallModel};
-use crate::case::{Case, DtLimit, Scheme};
+use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
-use crate::fluid::rates::RateRho;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::DtControl;
 use crate::neighbors::pairs::{displacement, ImageWalls, Moved, PairBands};
@@ -167,10 +166,6 @@ pub struct Simulation {
     density_rates: Vec<f64>,
     pairs: PairBands,
     band_forces: Vec<Forces>,
-    /// The Verlet scheme's a^n and ρ̇^n from its one pass (storage order of that pass).
-    rates_rho: Vec<RateRho>,
-    /// The previous step's size [s] (Verlet; 0 before the first step).
-    dt_prev: f64,
     /// The fluid forces on fibers and walls from the last force evaluation.
     forces_now: Forces,
     times: PhaseTimes,
@@ -268,8 +263,6 @@ impl Simulation {
             density_rates: Vec::new(),
             pairs,
             band_forces: Vec::new(),
-            rates_rho: Vec::new(),
-            dt_prev: 0.0,
             forces_now: Forces::default(),
             times: PhaseTimes::default(),
             fibers,
@@ -312,234 +305,8 @@ impl Simulation {
             }
         }
         (sim.dt, sim.dt_limit) = sim.dtc.next(v2.sqrt(), a2.sqrt());
-        if sim.verlet() {
-            sim.verlet_pass(g)
-                .expect("an unstretched fiber at rest is within the stretch guard");
-        }
         sim.impulses.last = sim.forces();
         sim
-    }
-
-    /// True with `time.scheme = "verlet"`.
-    fn verlet(&self) -> bool {
-        self.case.time.scheme == Scheme::Verlet
-    }
-
-    /// The Verlet scheme's one evaluation at the current state: walls, Eqs. (9), (12), (13) in
-    /// one pass over the pairs, the fiber forces (Eq. 14) on top.
-    fn verlet_pass(&mut self, g: (f64, f64)) -> Result<(), Divergence> {
-        let mut t0 = std::time::Instant::now();
-        if self.case.walls.model == WallModel::Particles {
-            walls::update_wall_states(
-                &self.model,
-                &self.grid,
-                &mut self.particles,
-                g,
-                &mut self.wall_buf,
-            );
-        }
-        if self.case.fluid.enabled {
-            self.forces_now = rates::compute_rates_and_density(
-                &self.model,
-                &self.pairs,
-                &self.particles,
-                self.case.domain.length,
-                g,
-                &mut self.rates_rho,
-                &mut self.band_forces,
-            );
-        } else {
-            self.rates_rho.clear();
-            self.rates_rho.resize(
-                self.particles.len(),
-                RateRho {
-                    ax: g.0,
-                    ay: g.1,
-                    drho: 0.0,
-                },
-            );
-        }
-        lap(&mut t0, &mut self.times.forces);
-        if !self.fibers.is_empty() {
-            let (stretch, i) = self
-                .fibers
-                .accelerations(&self.particles, &mut self.rates_rho);
-            lap(&mut t0, &mut self.times.fiber);
-            if stretch > MAX_STRETCH {
-                return Err(self.divergence(i, Breach::FiberStretch { stretch }));
-            }
-        }
-        Ok(())
-    }
-
-    /// One step of the Verlet scheme ([`crate::integrate`]): one pass over the particles
-    /// (update, porous layer, guards, the displacement since the list was built), then the
-    /// list if stale, then the one pair pass.
-    fn step_verlet(&mut self) -> Result<(), Divergence> {
-        let mut t0 = std::time::Instant::now();
-        let dt = self.dt;
-        let length = self.case.domain.length;
-        let (rho0, c2) = (self.model.rho0, self.model.c2);
-        let every = u64::from(self.case.time.verlet_euler_every);
-        let euler = self.dt_prev == 0.0 || self.step % every == 0;
-        // v and ρ advance over two steps from the values before the last one (leapfrog), or
-        // over one from the current ones (forward Euler).
-        let span = if euler { dt } else { self.dt_prev + dt };
-        let guards = &self.case.guards;
-        let (dmin, dmax) = (guards.density_min * rho0, guards.density_max * rho0);
-        let height = self.case.domain.height;
-        let porous = self.porous;
-        let chunk = CHUNK;
-        type Bad = Option<(u32, usize, Breach)>;
-        let first = |a: Bad, b: Bad| match (a, b) {
-            (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
-            (x, None) => x,
-            (None, y) => y,
-        };
-        let (moved, v2, a2, bad) = {
-            let p = &mut self.particles;
-            let (x0, y0) = self.pairs.origin();
-            let shift = self.pairs.shift();
-            let listed = x0.len() == p.x.len();
-            let (rates, ids) = (&self.rates_rho, &p.id);
-            let r = (
-                (
-                    p.x.par_chunks_mut(chunk),
-                    p.y.par_chunks_mut(chunk),
-                    p.vx.par_chunks_mut(chunk),
-                    p.vy.par_chunks_mut(chunk),
-                    p.vx_prev.par_chunks_mut(chunk),
-                    p.vy_prev.par_chunks_mut(chunk),
-                ),
-                (
-                    p.rho.par_chunks_mut(chunk),
-                    p.rho_prev.par_chunks_mut(chunk),
-                    p.p.par_chunks_mut(chunk),
-                    p.p_over_rho2.par_chunks_mut(chunk),
-                    p.inv_rho.par_chunks_mut(chunk),
-                    p.kind.par_chunks(chunk),
-                ),
-                (
-                    p.ax.par_chunks_mut(chunk),
-                    p.ay.par_chunks_mut(chunk),
-                    p.drho.par_chunks_mut(chunk),
-                ),
-            )
-                .into_par_iter()
-                .enumerate()
-                .map(
-                    |(
-                        c,
-                        (
-                            (x, y, vx, vy, vxp, vyp),
-                            (rho, rhop, pp, por2, irho, kind),
-                            (ax, ay, drho),
-                        ),
-                    )| {
-                        let base = c * chunk;
-                        let mut m = Moved::NONE;
-                        let (mut v2, mut a2, mut bad): (f64, f64, Bad) = (0.0, 0.0, None);
-                        for k in 0..x.len() {
-                            if kind[k] == Kind::Wall {
-                                // Wall particles keep ρ and p (Adami walls set both).
-                                irho[k] = 1.0 / rho[k];
-                                por2[k] = pp[k] * irho[k] * irho[k];
-                                continue;
-                            }
-                            let i = base + k;
-                            let rr = rates[i];
-                            (ax[k], ay[k], drho[k]) = (rr.ax, rr.ay, rr.drho);
-                            x[k] = wrap(x[k] + dt * vx[k] + 0.5 * dt * dt * rr.ax, length);
-                            y[k] += dt * vy[k] + 0.5 * dt * dt * rr.ay;
-                            let (ux, uy, r0) = if euler {
-                                (vx[k], vy[k], rho[k])
-                            } else {
-                                (vxp[k], vyp[k], rhop[k])
-                            };
-                            (vxp[k], vyp[k], rhop[k]) = (vx[k], vy[k], rho[k]);
-                            vx[k] = ux + span * rr.ax;
-                            vy[k] = uy + span * rr.ay;
-                            rho[k] = r0 + span * rr.drho;
-                            pp[k] = eos::pressure(rho[k], rho0, c2);
-                            irho[k] = 1.0 / rho[k];
-                            por2[k] = pp[k] * irho[k] * irho[k];
-                            let fluid = kind[k] == Kind::Fluid;
-                            // Eq. (23): implicit damping of u_y in the porous layer.
-                            if let Some(layer) = &porous {
-                                if fluid && layer.contains(x[k]) {
-                                    vy[k] = layer.damp(vy[k], vx[k].hypot(vy[k]), dt);
-                                }
-                            }
-                            if listed {
-                                let (dx, dy) = displacement(x[k], y[k], x0[i], y0[i], length);
-                                if fluid {
-                                    m.add_fluid(dx, dy, shift);
-                                } else {
-                                    m.add_other(dx, dy);
-                                }
-                            }
-                            let breach = if !(x[k].is_finite()
-                                && y[k].is_finite()
-                                && vx[k].is_finite()
-                                && vy[k].is_finite()
-                                && rho[k].is_finite())
-                            {
-                                Some(Breach::NonFinite)
-                            } else if !(rho[k] >= dmin && rho[k] <= dmax) {
-                                Some(Breach::DensityOutOfBand {
-                                    ratio: rho[k] / rho0,
-                                })
-                            } else if fluid && !(y[k] >= 0.0 && y[k] <= height) {
-                                Some(Breach::CrossedWall { y: y[k] })
-                            } else {
-                                None
-                            };
-                            if let Some(b) = breach {
-                                bad = first(bad, Some((ids[i], i, b)));
-                            }
-                            v2 = v2.max(vx[k] * vx[k] + vy[k] * vy[k]);
-                            a2 = a2.max(rr.ax * rr.ax + rr.ay * rr.ay);
-                        }
-                        (m, v2, a2, bad)
-                    },
-                )
-                .reduce(
-                    || (Moved::NONE, 0.0, 0.0, None),
-                    |a, b| (a.0.join(b.0), a.1.max(b.1), a.2.max(b.2), first(a.3, b.3)),
-                );
-            let moved = if listed {
-                r.0
-            } else {
-                Moved {
-                    fluid2: f64::INFINITY,
-                    ..Moved::NONE
-                }
-            };
-            (moved, r.1, r.2, r.3)
-        };
-        self.t += dt;
-        self.step += 1;
-        lap(&mut t0, &mut self.times.integrate);
-        if let Some((_, i, breach)) = bad {
-            return Err(self.divergence(i, breach));
-        }
-        if self.case.fluid.enabled && !self.pairs.still_valid(&moved) {
-            self.rebuild()?;
-        }
-        lap(&mut t0, &mut self.times.neighbors);
-        let g = self.body_force(self.t);
-        self.verlet_pass(g)?;
-        let t0 = std::time::Instant::now();
-        self.dt_prev = dt;
-        // The force criterion takes |a| of the step's start (the new a is known only now).
-        (self.dt, self.dt_limit) = self.dtc.next(v2.sqrt(), a2.sqrt());
-        if self.case.fluid.enabled {
-            let cur = self.forces();
-            self.impulses.add(cur, dt);
-        }
-        let mut t0 = t0;
-        lap(&mut t0, &mut self.times.integrate);
-        Ok(())
     }
 
     /// The fluid force on the fibers and on the walls now (zero without fluid).
@@ -567,7 +334,6 @@ impl Simulation {
                 (x.to_vec(), y.to_vec())
             },
             pair_shift: self.pairs.shift(),
-            dt_prev: self.dt_prev,
         }
     }
 
@@ -604,18 +370,6 @@ impl Simulation {
             }
         }
         sim.fibers.update_slots(&sim.particles.id);
-        let p = &mut sim.particles;
-        if p.vx_prev.len() != p.len() {
-            // A checkpoint from before the Verlet scheme: its next step is a forward-Euler one.
-            (p.vx_prev, p.vy_prev, p.rho_prev) = (p.vx.clone(), p.vy.clone(), p.rho.clone());
-        }
-        sim.dt_prev = state.dt_prev;
-        if sim.verlet() {
-            // The pass is a function of the saved state: the rates are those the run had.
-            let g = sim.body_force(sim.t);
-            sim.verlet_pass(g)
-                .expect("a checkpointed state passed the stretch guard");
-        }
         sim
     }
 
@@ -822,9 +576,6 @@ impl Simulation {
     /// state is left as it was found at the breach (time and step advanced) and the error
     /// names the offending particle.
     pub fn step(&mut self) -> Result<(), Divergence> {
-        if self.verlet() {
-            return self.step_verlet();
-        }
         let mut t0 = std::time::Instant::now();
         let dt = self.dt;
         let length = self.case.domain.length;

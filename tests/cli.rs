@@ -207,3 +207,66 @@ fn diverged_run_exits_with_code_3() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph validate timestep` on a tiny version of the study: four runs, a table, a JSON
+/// report with every variant at every mark; a second call reuses the finished runs, and a
+/// changed case is refused instead of being mixed with the old runs.
+#[test]
+fn validate_timestep_small() {
+    let dir = tmpdir("vts");
+    let args = |extra: &[&str]| {
+        let mut a: Vec<String> = [
+            "validate",
+            "timestep",
+            "--out",
+            dir.to_str().unwrap(),
+            "--set",
+            "domain.dx=5e-3",
+            "--set",
+            "fiber.0.length=0.035",
+            "--set",
+            "time.t_end=0.004",
+            "--dt",
+            "2e-6",
+            "--window",
+            "0.002",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let out = bin().args(args(&[])).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        matches!(out.status.code(), Some(0) | Some(1)),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for v in ["scatter", "cfl-half", "dt-fixed"] {
+        assert!(text.contains(v), "{v} missing from\n{text}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("timestep.json")).unwrap()).unwrap();
+    let diffs = json["differences"].as_array().unwrap();
+    assert_eq!(
+        diffs.len(),
+        3 * 2,
+        "three variants at t = 0.002 and 0.004 s"
+    );
+    // Before any unsteadiness the nudged fiber changes nothing measurable.
+    for d in diffs.iter().filter(|d| d["variant"] == "scatter") {
+        let du = (d["u"].as_f64().unwrap() / d["u_ref"].as_f64().unwrap() - 1.0).abs();
+        assert!(du < 1e-6, "{d}");
+    }
+    let again = bin().args(args(&[])).output().unwrap();
+    assert!(String::from_utf8_lossy(&again.stderr).contains("finished earlier, kept"));
+    let changed = bin()
+        .args(args(&["--set", "fluid.viscosity=0.005"]))
+        .output()
+        .unwrap();
+    assert_eq!(changed.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&changed.stderr).contains("holds a run of another case"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -9,7 +9,7 @@
 
 use super::{chain_energy, chain_forces, Elasticity};
 use crate::case::{Case, Constraint};
-use crate::fluid::rates::PairSums;
+use crate::fluid::rates::Rate;
 use crate::neighbors::min_image;
 use crate::particles::{Kind, Particles};
 
@@ -185,7 +185,7 @@ impl Fibers {
     /// storage, holding the fluid force and body force already) and zeroes held particles;
     /// the velocities in `p` are those the damping sees. Returns the largest segment stretch
     /// |r/r⁰ − 1| and the storage index of its first particle.
-    pub fn accelerations<S: PairSums>(&mut self, p: &Particles, rates: &mut [S]) -> (f64, usize) {
+    pub fn accelerations(&mut self, p: &Particles, rates: &mut [Rate]) -> (f64, usize) {
         let mut worst = (0.0, 0);
         for c in 0..self.chains.len() {
             let (mut x, mut y) = (
@@ -201,15 +201,14 @@ impl Fibers {
                 let f = [ch.fx[k] + ch.load[k][0], ch.fy[k] + ch.load[k][1]];
                 ch.force[k] = f;
                 // `rates` holds the fluid force F^D/m and the body force g already.
-                if ch.held[k] {
-                    rates[i].set_accel(0.0, 0.0);
+                rates[i] = if ch.held[k] {
+                    Rate::default()
                 } else {
-                    let (ax, ay) = rates[i].accel();
-                    rates[i].set_accel(
-                        ax + f[0] / ch.mass - ch.damping * p.vx[i],
-                        ay + f[1] / ch.mass - ch.damping * p.vy[i],
-                    );
-                }
+                    Rate {
+                        ax: rates[i].ax + f[0] / ch.mass - ch.damping * p.vx[i],
+                        ay: rates[i].ay + f[1] / ch.mass - ch.damping * p.vy[i],
+                    }
+                };
                 if k + 1 < n {
                     let r = (x[k + 1] - x[k]).hypot(y[k + 1] - y[k]);
                     let s = (r / ch.elasticity.rest_length - 1.0).abs();

@@ -99,7 +99,6 @@ fn density_pair(m: &FluidModel, dux: f64, duy: f64, dx: f64, dy: f64, half_dt: f
 
 /// The force on a due to b [N per m of depth] split by term: (pressure, viscous,
 /// interparticle); b feels the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|².
-/// Also returns F = (dW/dr)/r [1/m⁴] of the pair (for Eq. 9 in the same pass).
 #[inline(always)]
 fn pair_force<const COHESION: bool>(
     m: &FluidModel,
@@ -108,7 +107,7 @@ fn pair_force<const COHESION: bool>(
     dx: f64,
     dy: f64,
     r2: f64,
-) -> ([[f64; 2]; 3], f64) {
+) -> [[f64; 2]; 3] {
     let r = r2.sqrt();
     // One division for both 1/r and 1/(r² + 0.01h²).
     let reg = r2 + m.eta2;
@@ -129,7 +128,7 @@ fn pair_force<const COHESION: bool>(
             cohesion = [cc * dx, cc * dy];
         }
     }
-    ([pressure, viscous, cohesion], f)
+    [pressure, viscous, cohesion]
 }
 
 #[inline(always)]
@@ -272,83 +271,6 @@ fn special_pair(kind_a: Kind, kind_b: Kind, f: &[[f64; 2]; 3], forces: &mut Forc
     }
 }
 
-/// What the momentum sweep sums per particle: the acceleration, and with the Verlet scheme
-/// also dρ/dt (Eq. 9) in the same pass.
-pub trait PairSums: Copy + Default + Send + Sync {
-    /// Whether the density rate is summed too.
-    const DENSITY: bool;
-    /// The start value: the body force (zero for walls).
-    fn start(g: (f64, f64), wall: bool) -> Self;
-    fn add_accel(&mut self, ax: f64, ay: f64);
-    #[inline(always)]
-    fn add_drho(&mut self, _d: f64) {}
-    fn accel(&self) -> (f64, f64);
-    fn set_accel(&mut self, ax: f64, ay: f64);
-}
-
-impl PairSums for Rate {
-    const DENSITY: bool = false;
-    #[inline(always)]
-    fn start(g: (f64, f64), wall: bool) -> Self {
-        if wall {
-            Rate::default()
-        } else {
-            Rate { ax: g.0, ay: g.1 }
-        }
-    }
-    #[inline(always)]
-    fn add_accel(&mut self, ax: f64, ay: f64) {
-        self.ax += ax;
-        self.ay += ay;
-    }
-    #[inline(always)]
-    fn accel(&self) -> (f64, f64) {
-        (self.ax, self.ay)
-    }
-    #[inline(always)]
-    fn set_accel(&mut self, ax: f64, ay: f64) {
-        (self.ax, self.ay) = (ax, ay);
-    }
-}
-
-/// Acceleration [m/s²] and density rate [kg/(m³ s)] of one particle from one pass.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct RateRho {
-    pub ax: f64,
-    pub ay: f64,
-    pub drho: f64,
-}
-
-impl PairSums for RateRho {
-    const DENSITY: bool = true;
-    #[inline(always)]
-    fn start(g: (f64, f64), wall: bool) -> Self {
-        let r = Rate::start(g, wall);
-        RateRho {
-            ax: r.ax,
-            ay: r.ay,
-            drho: 0.0,
-        }
-    }
-    #[inline(always)]
-    fn add_accel(&mut self, ax: f64, ay: f64) {
-        self.ax += ax;
-        self.ay += ay;
-    }
-    #[inline(always)]
-    fn add_drho(&mut self, d: f64) {
-        self.drho += d;
-    }
-    #[inline(always)]
-    fn accel(&self) -> (f64, f64) {
-        (self.ax, self.ay)
-    }
-    #[inline(always)]
-    fn set_accel(&mut self, ax: f64, ay: f64) {
-        (self.ax, self.ay) = (ax, ay);
-    }
-}
-
 /// Evaluates the acceleration of every fluid and fiber particle into `out` (walls get zero)
 /// by Eqs. (12) and (13), adding the body force `g` [m/s²]; `length` is the period in x [m].
 /// Returns the fluid force on the fibers (by term) and on the walls at these positions;
@@ -362,53 +284,32 @@ pub fn compute_rates(
     out: &mut Vec<Rate>,
     scratch: &mut Vec<Forces>,
 ) -> Forces {
-    compute_sums(m, pairs, p, length, g, out, scratch)
-}
-
-/// [`compute_rates`] and, in the same pass over the pairs, dρ/dt by Eq. (9) at the current
-/// positions and velocities (the Verlet scheme; the density rate of walls is not used).
-pub fn compute_rates_and_density(
-    m: &FluidModel,
-    pairs: &PairBands,
-    p: &Particles,
-    length: f64,
-    g: (f64, f64),
-    out: &mut Vec<RateRho>,
-    scratch: &mut Vec<Forces>,
-) -> Forces {
-    compute_sums(m, pairs, p, length, g, out, scratch)
-}
-
-fn compute_sums<S: PairSums>(
-    m: &FluidModel,
-    pairs: &PairBands,
-    p: &Particles,
-    length: f64,
-    g: (f64, f64),
-    out: &mut Vec<S>,
-    scratch: &mut Vec<Forces>,
-) -> Forces {
-    fn sweep<const COHESION: bool, S: PairSums>(
+    fn sweep<const COHESION: bool>(
         m: &FluidModel,
         pairs: &PairBands,
         p: &Particles,
         length: f64,
         g: (f64, f64),
-        out: &mut [S],
+        out: &mut [Rate],
         scratch: &mut [Forces],
     ) {
         let (x, y, kind, inv_mass) = (&p.x, &p.y, &p.kind, &pairs.inv_mass);
-        let (vx, vy, mass) = (&p.vx, &p.vy, &p.mass);
         let vv = viscous_velocities(m, p);
         let support2 = m.kernel.support().powi(2);
         // The sums start from the body force (zero for walls).
-        let start = |i: usize, r: &mut S| *r = S::start(g, kind[i] == Kind::Wall);
-        pairs.sweep_from(out, scratch, start, |band: &Band, w: &mut Window<S>| {
+        let start = |i: usize, r: &mut Rate| {
+            *r = if kind[i] == Kind::Wall {
+                Rate::default()
+            } else {
+                Rate { ax: g.0, ay: g.1 }
+            };
+        };
+        pairs.sweep_from(out, scratch, start, |band: &Band, w: &mut Window<Rate>| {
             let mut forces = Forces::default();
             for a in band.start..band.end {
                 let sa = side(p, vv, a);
                 let (xa, ya, inv_ma) = (x[a], y[a], inv_mass[a]);
-                let (mut fx, mut fy, mut da) = (0.0, 0.0, 0.0);
+                let (mut fx, mut fy) = (0.0, 0.0);
                 for &e in band.partners(a) {
                     let b = (e & INDEX) as usize;
                     let dx = min_image(xa - x[b], length);
@@ -418,19 +319,13 @@ fn compute_sums<S: PairSums>(
                     if r2 >= support2 {
                         continue;
                     }
-                    let (parts, f) = pair_force::<COHESION>(m, &sa, &side(p, vv, b), dx, dy, r2);
+                    let parts = pair_force::<COHESION>(m, &sa, &side(p, vv, b), dx, dy, r2);
                     let [tx, ty] = total(&parts);
                     fx += tx;
                     fy += ty;
                     let rb = &mut w[b];
-                    rb.add_accel(-tx * inv_mass[b], -ty * inv_mass[b]);
-                    if S::DENSITY {
-                        // Eq. (9) at the current geometry: (u_ab · r_ab) (dW/dr)/r.
-                        let c =
-                            continuity::density_rate(1.0, vx[a] - vx[b], vy[a] - vy[b], dx, dy, f);
-                        da += mass[b] * c;
-                        rb.add_drho(mass[a] * c);
-                    }
+                    rb.ax -= tx * inv_mass[b];
+                    rb.ay -= ty * inv_mass[b];
                     if e & SPECIAL != 0 {
                         special_pair(kind[a], kind[b], &parts, &mut forces);
                     }
@@ -442,24 +337,17 @@ fn compute_sums<S: PairSums>(
                         let wy = wall_y(e, walls);
                         let dx = min_image(xa - x[b], length);
                         let dy = ya - (2.0 * wy - y[b]);
-                        let r2 = dx * dx + dy * dy;
                         let img = image_side(p, b, wy, walls);
-                        let (parts, f) = pair_force::<COHESION>(m, &sa, &img, dx, dy, r2);
-                        let [tx, ty] = total(&parts);
+                        let [tx, ty] = total(&pair_force::<COHESION>(
+                            m,
+                            &sa,
+                            &img,
+                            dx,
+                            dy,
+                            dx * dx + dy * dy,
+                        ));
                         ix += tx;
                         iy += ty;
-                        if S::DENSITY {
-                            // Images: reflected velocity (u_x, −u_y), Eq. (9) on a only.
-                            let c = continuity::density_rate(
-                                1.0,
-                                vx[a] - vx[b],
-                                vy[a] + vy[b],
-                                dx,
-                                dy,
-                                f,
-                            );
-                            da += mass[b] * c;
-                        }
                     }
                     fx += ix;
                     fy += iy;
@@ -470,19 +358,19 @@ fn compute_sums<S: PairSums>(
                     }
                 }
                 let ra = &mut w[a];
-                ra.add_accel(fx * inv_ma, fy * inv_ma);
-                ra.add_drho(da);
+                ra.ax += fx * inv_ma;
+                ra.ay += fy * inv_ma;
             }
             forces
         });
     }
-    out.resize(p.len(), S::default());
+    out.resize(p.len(), Rate::default());
     scratch.clear();
     scratch.resize(pairs.len(), Forces::default());
     if m.cohesion.is_some() {
-        sweep::<true, S>(m, pairs, p, length, g, out, scratch);
+        sweep::<true>(m, pairs, p, length, g, out, scratch);
     } else {
-        sweep::<false, S>(m, pairs, p, length, g, out, scratch);
+        sweep::<false>(m, pairs, p, length, g, out, scratch);
     }
     // Wall particles (fixed) gathered their pair reactions: they have no acceleration.
     if m.mirror.is_none() {
@@ -491,7 +379,7 @@ fn compute_sums<S: PairSums>(
             .with_min_len(4096)
             .for_each(|(r, k)| {
                 if *k == Kind::Wall {
-                    *r = S::default();
+                    *r = Rate::default();
                 }
             });
     }

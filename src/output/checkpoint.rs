@@ -34,9 +34,6 @@ pub struct SimState {
     /// absent (zero) in checkpoints written before it existed.
     #[serde(default)]
     pub pair_shift: f64,
-    /// The previous step's size [s] (the Verlet scheme); absent (zero) in older checkpoints.
-    #[serde(default)]
-    pub dt_prev: f64,
 }
 
 /// The state of the run loop and its writers.
@@ -201,7 +198,6 @@ mod tests {
                 impulses: Default::default(),
                 pair_origin: Default::default(),
                 pair_shift: 0.0,
-                dt_prev: 0.0,
             },
             run: RunnerState {
                 next_sample: 0.6,
