@@ -101,36 +101,38 @@ pub fn measure(
         .build()
         .map_err(|e| e.to_string())?;
     pool.install(|| {
-        let mut sim = start.simulation();
-        for _ in 0..warmup {
-            sim.step().map_err(|e| e.to_string())?;
-        }
-        let (times0, builds0) = (sim.phase_times(), sim.pair_list_builds());
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            sim.step().map_err(|e| e.to_string())?;
-        }
-        let wall_s = t0.elapsed().as_secs_f64();
-        let n_fluid = sim.particles.count(crate::particles::Kind::Fluid);
-        let (t1, per) = (sim.phase_times(), 1.0 / steps.max(1) as f64);
-        let phase_per_step_s = crate::sim::PhaseTimes {
-            neighbors: (t1.neighbors - times0.neighbors) * per,
-            density: (t1.density - times0.density) * per,
-            forces: (t1.forces - times0.forces) * per,
-            fiber: (t1.fiber - times0.fiber) * per,
-            integrate: (t1.integrate - times0.integrate) * per,
-        };
-        Ok(BenchResult {
-            threads,
-            n_fluid,
-            n_total: sim.particles.len(),
-            steps,
-            wall_s,
-            updates_per_s: n_fluid as f64 * steps as f64 / wall_s,
-            phase_per_step_s,
-            pair_list_builds: sim.pair_list_builds() - builds0,
-            pairs_per_particle: sim.pairs_listed() as f64 / sim.particles.len() as f64,
-            peak_memory_bytes: crate::output::runinfo::peak_memory_bytes(),
+        crate::pool::awake(|| {
+            let mut sim = start.simulation();
+            for _ in 0..warmup {
+                sim.step().map_err(|e| e.to_string())?;
+            }
+            let (times0, builds0) = (sim.phase_times(), sim.pair_list_builds());
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                sim.step().map_err(|e| e.to_string())?;
+            }
+            let wall_s = t0.elapsed().as_secs_f64();
+            let n_fluid = sim.particles.count(crate::particles::Kind::Fluid);
+            let (t1, per) = (sim.phase_times(), 1.0 / steps.max(1) as f64);
+            let phase_per_step_s = crate::sim::PhaseTimes {
+                neighbors: (t1.neighbors - times0.neighbors) * per,
+                density: (t1.density - times0.density) * per,
+                forces: (t1.forces - times0.forces) * per,
+                fiber: (t1.fiber - times0.fiber) * per,
+                integrate: (t1.integrate - times0.integrate) * per,
+            };
+            Ok(BenchResult {
+                threads,
+                n_fluid,
+                n_total: sim.particles.len(),
+                steps,
+                wall_s,
+                updates_per_s: n_fluid as f64 * steps as f64 / wall_s,
+                phase_per_step_s,
+                pair_list_builds: sim.pair_list_builds() - builds0,
+                pairs_per_particle: sim.pairs_listed() as f64 / sim.particles.len() as f64,
+                peak_memory_bytes: crate::output::runinfo::peak_memory_bytes(),
+            })
         })
     })
 }

@@ -36,6 +36,7 @@ pub mod neighbors;
 pub mod output;
 pub mod paper;
 pub mod particles;
+pub mod pool;
 pub mod run;
 pub mod sim;
 pub mod validate;

@@ -237,7 +237,7 @@ fn set_threads(threads: Option<usize>) -> Result<usize> {
 /// thread and waiting for it (two wake-ups per loop, eight loops per step).
 fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     let mut out = None;
-    rayon::scope(|s| s.spawn(|_| out = Some(f())));
+    rayon::scope(|s| s.spawn(|_| out = Some(fibersph::pool::awake(f))));
     out.expect("the pool ran the job")
 }
 
