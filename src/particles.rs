@@ -31,8 +31,10 @@ pub struct Particles {
     /// Velocity. Wall particles hold the wall velocity (zero for fixed walls).
     pub vx: Vec<f64>,
     pub vy: Vec<f64>,
-    /// Velocity that the viscous term (Eq. 12) sees for this particle: the velocity itself for
-    /// fluid particles, the Adami ghost velocity 2u_w − ũ_w for wall particles.
+    /// Velocity that the viscous term (Eq. 12) sees for this particle with wall particles
+    /// (`walls.model = "particles"`): the velocity itself for fluid particles, the Adami ghost
+    /// velocity 2u_w − ũ_w for wall particles. Unused (zero) with mirror walls, where the
+    /// viscous term reads the velocity itself.
     pub visc_vx: Vec<f64>,
     pub visc_vy: Vec<f64>,
     pub rho: Vec<f64>,

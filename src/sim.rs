@@ -454,9 +454,10 @@ impl Simulation {
         w
     }
 
-    /// The pairs within the kernel support, at the current positions and at the mid-step
-    /// positions the density pass uses, that the pair list lacks (brute force, O(N²)): a check
-    /// for tests that the rebuild criterion keeps the list complete.
+    /// The pairs within the kernel support, at the current positions and half a step back
+    /// along the current velocities (about where the density pass evaluates), that the pair
+    /// list lacks (brute force, O(N²)): a check for tests that the rebuild criterion keeps the
+    /// list complete.
     #[doc(hidden)]
     pub fn pair_list_misses(&self) -> usize {
         if !self.case.fluid.enabled {
