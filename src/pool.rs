@@ -42,10 +42,19 @@ pub fn awake<R: Send>(f: impl FnOnce() -> R + Send) -> R {
                 }
             });
         }
-        let r = f();
-        done.store(true, Ordering::Release);
-        r
+        // Set on return and on unwinding alike: a panic in `f` must release the helpers, or
+        // the scope would wait for them forever.
+        let _release = Release(&done);
+        f()
     })
+}
+
+struct Release<'a>(&'a AtomicBool);
+
+impl Drop for Release<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
+    }
 }
 
 #[cfg(test)]
@@ -71,5 +80,26 @@ mod tests {
         assert_eq!(sum, expect);
         // Outside a pool it just runs.
         assert_eq!(awake(|| 7), 7);
+    }
+
+    /// A panic inside `awake` reaches the caller instead of leaving the helpers spinning.
+    #[test]
+    fn a_panic_inside_awake_propagates() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let r = pool.install(|| {
+            std::panic::catch_unwind(|| {
+                awake(|| {
+                    let s: u64 = (0..1000u64).into_par_iter().sum();
+                    if s > 0 {
+                        panic!("deliberate");
+                    }
+                    s
+                })
+            })
+        });
+        assert!(r.is_err());
     }
 }
