@@ -17,7 +17,7 @@ pub const CASE_VERSION: u32 = 1;
 pub const BUILTIN: &[(&str, &str, &str)] = &[
     (
         "demo",
-        "the default case: the paper's 3.3 cm fiber in its channel at dx = 2 mm, to t = 1.0 s",
+        "the default case: the paper's 3.3 cm fiber in its channel at dx = 2 mm, to t = 1.5 s",
         include_str!("../cases/demo.toml"),
     ),
     (

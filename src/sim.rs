@@ -21,7 +21,7 @@ const CELL_REACH: usize = 2;
 
 /// The skin of the pair list over h: pairs are listed within 2h + skin and the list is rebuilt
 /// when two particles may have closed the skin (see [`crate::neighbors::pairs::Moved`]).
-pub const SKIN_OVER_H: f64 = 0.1;
+pub const SKIN_OVER_H: f64 = 0.15;
 
 /// Particles per task of the per-particle passes of a step (each task a plain loop). The
 /// passes are per particle (with only max and min reductions), so the split does not change
