@@ -547,6 +547,55 @@ fn cmd_bench(
     Ok(0)
 }
 
+/// What became of one case of a study (`paper`, `validate timestep`).
+enum StudyCase {
+    /// Finished earlier: kept.
+    Kept,
+    Ran(Box<run::RunReport>),
+    /// Interrupted or diverged, reported; the exit code.
+    Stopped(i32),
+}
+
+/// Runs one case of a study into `dir`: a finished run is kept, an interrupted one resumed
+/// from its checkpoint, otherwise `fresh()` gives the case to start.
+fn study_case(
+    name: &str,
+    dir: &Path,
+    threads: usize,
+    interrupt: &Arc<AtomicBool>,
+    fresh: impl FnOnce() -> Result<case::Case>,
+) -> Result<StudyCase> {
+    use fibersph::paper::{self, CaseState};
+    let cfg = RunConfig {
+        out_dir: dir.to_path_buf(),
+        threads,
+        interrupt: Some(interrupt.clone()),
+    };
+    let state = paper::state_of(dir);
+    eprintln!(
+        "{name}: {}",
+        match state {
+            CaseState::Done => "finished earlier, kept",
+            CaseState::Resume => "resuming from its checkpoint",
+            CaseState::Fresh => "running",
+        }
+    );
+    let mut rep = Reporter::new();
+    let result = match state {
+        CaseState::Done => return Ok(StudyCase::Kept),
+        CaseState::Resume => on_pool(|| run::resume(&cfg, &mut |p| rep.update(p))),
+        CaseState::Fresh => {
+            let case = fresh()?;
+            on_pool(|| run::run(&case, &cfg, &mut |p| rep.update(p)))
+        }
+    };
+    rep.finish();
+    match result {
+        Ok(r) => Ok(StudyCase::Ran(Box::new(r))),
+        Err(e) => Ok(StudyCase::Stopped(report(Err(e), dir)?)),
+    }
+}
+
 fn cmd_paper(
     quick: bool,
     out: Option<PathBuf>,
@@ -554,7 +603,7 @@ fn cmd_paper(
     figures_only: bool,
     threads: Option<usize>,
 ) -> Result<i32> {
-    use fibersph::paper::{self, CaseState};
+    use fibersph::paper;
     let out = out
         .unwrap_or_else(|| PathBuf::from("runs").join(if quick { "paper-quick" } else { "paper" }));
     let threads = set_threads(threads)?;
@@ -563,37 +612,16 @@ fn cmd_paper(
         let interrupt = interrupt_flag();
         for name in paper::CASES {
             let dir = out.join(name);
-            let cfg = RunConfig {
-                out_dir: dir.clone(),
-                threads,
-                interrupt: Some(interrupt.clone()),
-            };
-            let state = paper::state_of(&dir);
-            eprintln!(
-                "{name}: {}",
-                match state {
-                    CaseState::Done => "finished earlier, kept",
-                    CaseState::Resume => "resuming from its checkpoint",
-                    CaseState::Fresh => "running",
-                }
-            );
-            let mut rep = Reporter::new();
-            let result = match state {
-                CaseState::Done => continue,
-                CaseState::Resume => on_pool(|| run::resume(&cfg, &mut |p| rep.update(p))),
-                CaseState::Fresh => {
-                    let case = load(name, &set)?.case;
-                    on_pool(|| run::run(&case, &cfg, &mut |p| rep.update(p)))
-                }
-            };
-            rep.finish();
-            match result {
-                Ok(r) => eprintln!(
+            match study_case(name, &dir, threads, &interrupt, || {
+                Ok(load(name, &set)?.case)
+            })? {
+                StudyCase::Kept => {}
+                StudyCase::Ran(r) => eprintln!(
                     "{name}: finished at t = {:.4} s, u_mean = {:.4} m/s ({:.0} s)",
                     r.t, r.last.u_mean, r.wall_s
                 ),
-                // Interrupted or diverged: say so and stop (a rerun resumes).
-                Err(e) => return report(Err(e), &dir),
+                // Interrupted or diverged: said so; stop (a rerun resumes).
+                StudyCase::Stopped(code) => return Ok(code),
             }
         }
     }
@@ -770,7 +798,6 @@ fn cmd_validate_timestep(
     threads: Option<usize>,
 ) -> Result<i32> {
     use fibersph::analysis::Table;
-    use fibersph::paper::{self, CaseState};
     use fibersph::validate::timestep::{compare, worst, NUDGE};
     let threads = set_threads(threads)?;
     let mut base: Vec<String> = [
@@ -819,29 +846,10 @@ fn cmd_validate_timestep(
                 return Ok(2);
             }
         }
-        let cfg = RunConfig {
-            out_dir: dir.clone(),
-            threads,
-            interrupt: Some(interrupt.clone()),
-        };
-        let state = paper::state_of(&dir);
-        eprintln!(
-            "{name}: {}",
-            match state {
-                CaseState::Done => "finished earlier, kept",
-                CaseState::Resume => "resuming from its checkpoint",
-                CaseState::Fresh => "running",
-            }
-        );
-        let mut rep = Reporter::new();
-        let result = match state {
-            CaseState::Done => continue,
-            CaseState::Resume => on_pool(|| run::resume(&cfg, &mut |p| rep.update(p))),
-            CaseState::Fresh => on_pool(|| run::run(case, &cfg, &mut |p| rep.update(p))),
-        };
-        rep.finish();
-        if let Err(e) = result {
-            return report(Err(e), &dir);
+        if let StudyCase::Stopped(code) =
+            study_case(name, &dir, threads, &interrupt, || Ok(case.clone()))?
+        {
+            return Ok(code);
         }
     }
     let table = |name: &str| Table::read(&out.join(name).join("series.csv"));
@@ -897,7 +905,7 @@ fn cmd_validate_timestep(
     let fixed = summary.iter().find(|s| s.0 == "dt-fixed").map(|s| s.1);
     let scatter = summary.iter().find(|s| s.0 == "scatter").map(|s| s.1);
     let ok = fixed.is_some_and(|(du, dd, _)| du < tolerance && dd < tolerance);
-    if let (Some(f), Some(s)) = (fixed, scatter) {
+    if let (Some(_), Some(s)) = (fixed, scatter) {
         println!(
             "dt = {dt:e} s against auto: {} the {:.0} % asked; the scatter alone (fiber moved \
              {NUDGE:e} m) gives {:.2} % / {:.2} %",
@@ -906,7 +914,6 @@ fn cmd_validate_timestep(
             100.0 * s.0,
             100.0 * s.1
         );
-        let _ = f;
     }
     let json = serde_json::json!({
         "case": spec,

@@ -306,19 +306,19 @@ pub mod timestep {
         window: f64,
         fiber_length: f64,
     ) -> Result<Vec<Difference>, AnalysisError> {
-        let cols = |tab: &Table| -> Result<[Vec<f64>; 5], AnalysisError> {
+        fn cols(tab: &Table) -> Result<[&[f64]; 5], AnalysisError> {
             Ok([
-                tab.col("t")?.to_vec(),
-                tab.col("u_mean")?.to_vec(),
-                tab.col("drag_x")?.to_vec(),
-                tab.col("end1_x")?.to_vec(),
-                tab.col("end1_y")?.to_vec(),
+                tab.col("t")?,
+                tab.col("u_mean")?,
+                tab.col("drag_x")?,
+                tab.col("end1_x")?,
+                tab.col("end1_y")?,
             ])
-        };
+        }
         let (a, b) = (cols(reference)?, cols(other)?);
         // A run ends within a sample interval of its t_end: a mark counts as reached if the
         // last row lies within half an interval of it.
-        let last = |c: &[Vec<f64>; 5]| {
+        let last = |c: &[&[f64]; 5]| {
             let t = &c[0];
             let n = t.len();
             let half = if n >= 2 {
@@ -334,16 +334,16 @@ pub mod timestep {
                 continue;
             }
             let (ea, eb) = (
-                (at(&a[0], &a[3], m), at(&a[0], &a[4], m)),
-                (at(&b[0], &b[3], m), at(&b[0], &b[4], m)),
+                (at(a[0], a[3], m), at(a[0], a[4], m)),
+                (at(b[0], b[3], m), at(b[0], b[4], m)),
             );
             out.push(Difference {
                 variant: name.to_string(),
                 t: m,
-                u_ref: at(&a[0], &a[1], m),
-                u: at(&b[0], &b[1], m),
-                drag_ref: window_mean(&a[0], &a[2], m, window),
-                drag: window_mean(&b[0], &b[2], m, window),
+                u_ref: at(a[0], a[1], m),
+                u: at(b[0], b[1], m),
+                drag_ref: window_mean(a[0], a[2], m, window),
+                drag: window_mean(b[0], b[2], m, window),
                 end_shift: (ea.0 - eb.0).hypot(ea.1 - eb.1) / fiber_length,
             });
         }
