@@ -226,7 +226,7 @@ impl Simulation {
         let cohesion = case
             .cohesion
             .enabled
-            .then(|| Cohesion::new(case.cohesion.strength, case.cohesion.k * h, support));
+            .then(|| Cohesion::new(case.cohesion.strength, case.cohesion.k * h));
         let mut model = FluidModel::new(
             h,
             case.fluid.density,
@@ -396,6 +396,11 @@ impl Simulation {
     /// The fluid model (kernel, constants).
     pub fn model(&self) -> &FluidModel {
         &self.model
+    }
+    /// Runs the pair loops with instruction set `isa` from now on (the default is the best
+    /// this CPU has; the results do not depend on it).
+    pub fn set_isa(&mut self, isa: crate::fluid::batch::Isa) {
+        self.model.isa = isa;
     }
     /// The fibers (chain order, constraints, loads).
     pub fn fibers(&self) -> &Fibers {

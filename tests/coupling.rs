@@ -116,3 +116,46 @@ fn pair_list_stays_complete_in_fast_flow() {
         );
     }
 }
+
+/// The pair loops give the same state to the last bit with every instruction set this CPU has
+/// (the batch form of `fluid::batch` is the scalar code lane by lane): a fiber in a fast flow
+/// with mirror and with particle walls, 300 steps.
+#[test]
+fn pair_loops_do_not_depend_on_the_instruction_set() {
+    use fibersph::fluid::batch::Isa;
+    for walls in ["mirror", "particles"] {
+        let case = builtin(
+            "paper-flex-3.3",
+            &[
+                "domain.dx=4e-3",
+                "domain.length=0.1",
+                "domain.height=0.04",
+                "fiber.0.center=[0.052, 0.02]",
+                "fiber.0.length=0.02",
+                "body_force.g_x=200",
+                "time.t_end=0.03",
+                &format!("walls.model={walls}"),
+            ],
+        );
+        let mut states = Vec::new();
+        for isa in Isa::available() {
+            let mut sim = fibersph::sim::Simulation::new(&case);
+            sim.set_isa(isa);
+            for _ in 0..300 {
+                sim.step().unwrap();
+            }
+            let p = &sim.particles;
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let state = [&p.x, &p.y, &p.vx, &p.vy, &p.rho].map(|v| bits(v));
+            states.push((isa.name(), state, sim.sample().u_max));
+        }
+        let (name0, ref0, u0) = &states[0];
+        assert!(
+            *u0 > 0.1,
+            "{walls}: the flow did not start (u_max {u0} m/s)"
+        );
+        for (name, state, _) in &states[1..] {
+            assert!(state == ref0, "{walls}: {name} differs from {name0}");
+        }
+    }
+}

@@ -8,67 +8,64 @@
 //! continue the fluid lattice and a fluid particle next to a wall feels the same balanced
 //! neighbourhood as one in the bulk (the force is then zero at rest on the lattice).
 //!
-//! cos is the expensive part of the pair loop, so cos(1.5π s)/s is tabulated on s = r/(kh) with
-//! piecewise cubic Hermite interpolation on 512 intervals (s = 1 is a node, so the cutoff is
-//! exact): the relative interpolation error is below 2e-11 (tested).
+//! cos(1.5π s), s = r/(kh) ≤ 1, is evaluated branch-free by a polynomial, so that the
+//! vectorised pair loops ([`crate::fluid::batch`]) can run it lane by lane: with t = πs/2 ∈
+//! [0, π/2], cos t by a degree-7 polynomial in u = t² (Chebyshev fit on [0, π²/4], evaluated in
+//! Estrin's form) and cos 3t = cos t (4 cos² t − 3). The absolute error is below 5e-14 (tested);
+//! a table lookup, the earlier form, cost a gather of four coefficients per pair and stopped
+//! vectorisation.
 
-use std::f64::consts::PI;
+/// cos t ≈ Σ C_k u^k, u = t² ∈ [0, π²/4] (the Chebyshev interpolant of degree 7 in u, in
+/// monomial form; error of cos 3t from it ≈ 2e-14).
+const COS_POLY: [f64; 8] = [
+    0.9999999999999978,
+    -0.49999999999988765,
+    0.041666666665752965,
+    -0.0013888888859885274,
+    2.4801582743212075e-05,
+    -2.7556928357152094e-07,
+    2.085811962999527e-09,
+    -1.1005743363110966e-11,
+];
 
-const INTERVALS: usize = 512;
-
-/// Tabulated Eq. (13) for one strength s_ab [m/s²] and range kh [m].
+/// Eq. (13) for one strength s_ab [m/s²] and range kh [m].
 #[derive(Debug, Clone)]
 pub struct Cohesion {
     /// s_ab [m/s²].
     pub strength: f64,
     /// kh [m].
     pub range: f64,
-    inv_range: f64,
-    /// Cubic coefficients of cos(1.5π s) per interval in s, in powers of the local t ∈ [0, 1).
-    coef: Vec<[f64; 4]>,
+    /// π/(2 kh) [1/m]: t = πs/2 = r · this.
+    half_pi_over_range: f64,
 }
 
 impl Cohesion {
-    /// Eq. (13) with strength `s` [m/s²] and range `kh` [m]; the table covers r up to `support`.
-    pub fn new(strength: f64, range: f64, support: f64) -> Self {
-        let n_in = INTERVALS;
-        let n_total = ((support / range) * n_in as f64).ceil() as usize + 1;
-        let ds = 1.0 / n_in as f64;
-        let f = |s: f64| (1.5 * PI * s).cos();
-        let fp = |s: f64| -1.5 * PI * (1.5 * PI * s).sin();
-        let coef = (0..n_total)
-            .map(|i| {
-                if i >= n_in {
-                    return [0.0; 4];
-                }
-                let (s0, s1) = (i as f64 * ds, (i + 1) as f64 * ds);
-                let (p0, p1) = (f(s0), f(s1));
-                let (m0, m1) = (fp(s0) * ds, fp(s1) * ds);
-                // Hermite basis in monomial form.
-                [
-                    p0,
-                    m0,
-                    -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1,
-                    2.0 * p0 + m0 - 2.0 * p1 + m1,
-                ]
-            })
-            .collect();
+    /// Eq. (13) with strength `s` [m/s²] and range `kh` [m] (> 0).
+    pub fn new(strength: f64, range: f64) -> Self {
+        assert!(range > 0.0, "cohesion range must be positive");
         Self {
             strength,
             range,
-            inv_range: 1.0 / range,
-            coef,
+            half_pi_over_range: 0.5 * std::f64::consts::PI / range,
         }
     }
 
-    /// cos(1.5π r/(kh)) for r ≤ kh, 0 beyond (from the table).
+    /// cos(1.5π r/(kh)) for r ≤ kh, 0 beyond.
     #[inline(always)]
     pub fn shape(&self, r: f64) -> f64 {
-        let u = r * self.inv_range * INTERVALS as f64;
-        let i = (u as usize).min(self.coef.len() - 1);
-        let t = u - i as f64;
-        let c = &self.coef[i];
-        c[0] + t * (c[1] + t * (c[2] + t * c[3]))
+        let t = r * self.half_pi_over_range;
+        let u = t * t;
+        let u2 = u * u;
+        let k = &COS_POLY;
+        let lo = (k[0] + k[1] * u) + u2 * (k[2] + k[3] * u);
+        let hi = (k[4] + k[5] * u) + u2 * (k[6] + k[7] * u);
+        let c = lo + (u2 * u2) * hi;
+        let cos3 = c * (4.0 * c * c - 3.0);
+        if r <= self.range {
+            cos3
+        } else {
+            0.0
+        }
     }
 
     /// Acceleration scalar on a due to b: the acceleration is `coef · r_ab` [m/s²], i.e.
@@ -84,24 +81,26 @@ impl Cohesion {
 mod tests {
     use super::*;
 
+    use std::f64::consts::PI;
+
     #[test]
-    fn table_matches_cos() {
+    fn polynomial_matches_cos() {
         let kh = 2e-3;
-        let c = Cohesion::new(5.0, kh, 2e-3);
+        let c = Cohesion::new(5.0, kh);
         let mut worst: f64 = 0.0;
         for i in 0..=100_000 {
             let r = i as f64 / 100_000.0 * kh;
             let exact = (1.5 * PI * r / kh).cos();
             worst = worst.max((c.shape(r) - exact).abs());
         }
-        assert!(worst < 2e-11, "max error {worst}");
+        assert!(worst < 5e-14, "max error {worst}");
         // Repulsive below kh/3, attractive between kh/3 and kh.
         assert!(c.shape(0.3 * kh) > 0.0 && c.shape(0.34 * kh) < 0.0);
     }
 
     #[test]
     fn zero_beyond_range() {
-        let c = Cohesion::new(5.0, 1e-3, 2e-3);
+        let c = Cohesion::new(5.0, 1e-3);
         assert!(c.shape(1e-3).abs() < 1e-12);
         assert_eq!(c.shape(1.2e-3), 0.0);
         assert_eq!(c.shape(1.999e-3), 0.0);

@@ -1,6 +1,7 @@
 //! Weakly compressible SPH fluid: the terms of Eqs. (9), (11), (12) and (13), each in its own
 //! module, composed in [`rates`] into one pair loop per fluid particle.
 
+pub mod batch;
 pub mod cohesion;
 pub mod continuity;
 pub mod eos;
@@ -26,6 +27,8 @@ pub struct FluidModel {
     pub cohesion: Option<Cohesion>,
     /// Mirror-image walls at y = 0 and y = H, if the case uses them.
     pub mirror: Option<crate::boundary::walls::MirrorWalls>,
+    /// The instruction set of the pair loops ([`batch`]; the results do not depend on it).
+    pub isa: batch::Isa,
 }
 
 impl FluidModel {
@@ -39,6 +42,7 @@ impl FluidModel {
             eta2: 0.01 * h * h,
             cohesion,
             mirror: None,
+            isa: batch::Isa::detected(),
         }
     }
 }

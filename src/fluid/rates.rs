@@ -11,6 +11,7 @@
 //! momentum pass also sums the diagnostics: the fluid force on the fibers by term and on the
 //! walls.
 
+use super::batch::{self, Fields};
 use super::{continuity, momentum, FluidModel};
 use crate::boundary::walls::MirrorWalls;
 use crate::neighbors::min_image;
@@ -27,7 +28,7 @@ pub struct Rate {
 
 /// What a particle is in a pair: a real particle or (as partner) a mirror image.
 #[derive(Clone, Copy)]
-struct Side {
+pub(super) struct Side {
     mass: f64,
     inv_rho: f64,
     p_over_rho2: f64,
@@ -49,15 +50,59 @@ fn viscous_velocities<'a>(m: &FluidModel, p: &'a Particles) -> (&'a [f64], &'a [
     }
 }
 
-#[inline(always)]
-fn side(p: &Particles, vv: (&[f64], &[f64]), i: usize) -> Side {
-    Side {
-        mass: p.mass[i],
-        inv_rho: p.inv_rho[i],
-        p_over_rho2: p.p_over_rho2[i],
-        visc_vx: vv.0[i],
-        visc_vy: vv.1[i],
-        cohesion: p.cohesion[i],
+/// The per-particle fields of a [`Side`], all of one length.
+#[derive(Clone, Copy)]
+pub(super) struct SideFields<'a> {
+    mass: &'a [f64],
+    inv_rho: &'a [f64],
+    p_over_rho2: &'a [f64],
+    visc_vx: &'a [f64],
+    visc_vy: &'a [f64],
+    cohesion: &'a [f64],
+}
+
+impl<'a> SideFields<'a> {
+    fn new(p: &'a Particles, vv: (&'a [f64], &'a [f64])) -> Self {
+        let n = p.len();
+        Self {
+            mass: &p.mass[..n],
+            inv_rho: &p.inv_rho[..n],
+            p_over_rho2: &p.p_over_rho2[..n],
+            visc_vx: &vv.0[..n],
+            visc_vy: &vv.1[..n],
+            cohesion: &p.cohesion[..n],
+        }
+    }
+
+    /// The number of particles.
+    #[inline(always)]
+    pub(super) fn len(&self) -> usize {
+        self.mass.len()
+    }
+
+    /// The same fields cut to exactly `n` (≤ their length) elements.
+    #[inline(always)]
+    pub(super) fn cut(self, n: usize) -> Self {
+        Self {
+            mass: &self.mass[..n],
+            inv_rho: &self.inv_rho[..n],
+            p_over_rho2: &self.p_over_rho2[..n],
+            visc_vx: &self.visc_vx[..n],
+            visc_vy: &self.visc_vy[..n],
+            cohesion: &self.cohesion[..n],
+        }
+    }
+
+    #[inline(always)]
+    pub(super) fn get(&self, i: usize) -> Side {
+        Side {
+            mass: self.mass[i],
+            inv_rho: self.inv_rho[i],
+            p_over_rho2: self.p_over_rho2[i],
+            visc_vx: self.visc_vx[i],
+            visc_vy: self.visc_vy[i],
+            cohesion: self.cohesion[i],
+        }
     }
 }
 
@@ -89,7 +134,14 @@ fn wall_y(code: u32, w: &MirrorWalls) -> f64 {
 /// r_a − r_b at the end of the drift moved back by half a step with the pair's relative
 /// velocity (dux, duy). dρ_a/dt gains m_b times it, dρ_b/dt m_a times it.
 #[inline(always)]
-fn density_pair(m: &FluidModel, dux: f64, duy: f64, dx: f64, dy: f64, half_dt: f64) -> f64 {
+pub(super) fn density_pair(
+    m: &FluidModel,
+    dux: f64,
+    duy: f64,
+    dx: f64,
+    dy: f64,
+    half_dt: f64,
+) -> f64 {
     let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
     // The floor keeps coincident particles (dW/dr = 0 at r = 0) finite.
     let r = (hx * hx + hy * hy).max(1e-300).sqrt();
@@ -100,7 +152,7 @@ fn density_pair(m: &FluidModel, dux: f64, duy: f64, dx: f64, dy: f64, half_dt: f
 /// The force on a due to b [N per m of depth] split by term: (pressure, viscous,
 /// interparticle); b feels the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|².
 #[inline(always)]
-fn pair_force<const COHESION: bool>(
+pub(super) fn pair_force<const COHESION: bool>(
     m: &FluidModel,
     a: &Side,
     b: &Side,
@@ -132,7 +184,7 @@ fn pair_force<const COHESION: bool>(
 }
 
 #[inline(always)]
-fn total(f: &[[f64; 2]; 3]) -> [f64; 2] {
+pub(super) fn total(f: &[[f64; 2]; 3]) -> [f64; 2] {
     [f[0][0] + f[1][0] + f[2][0], f[0][1] + f[1][1] + f[2][1]]
 }
 
@@ -154,31 +206,42 @@ pub fn compute_density_rates(
     let mut none = vec![(); pairs.len()];
     let (x, y, vx, vy, mass) = (&p.x, &p.y, &p.vx, &p.vy, &p.mass);
     let zero = |_: usize, d: &mut f64| *d = 0.0;
+    let isa = m.isa;
+    let fields = Fields { x, y, vx, vy };
     pairs.sweep_from(out, &mut none, zero, |band: &Band, w: &mut Window<f64>| {
-        for a in band.start..band.end {
-            let (xa, ya, vxa, vya, ma) = (x[a], y[a], vx[a], vy[a], mass[a]);
-            let mut d = 0.0;
-            for &e in band.partners(a) {
-                let b = (e & INDEX) as usize;
-                let dx = min_image(xa - x[b], length);
-                // The kernel is zero beyond the support: no test (a branch here costs more
-                // than the arithmetic it would skip).
-                let c = density_pair(m, vxa - vx[b], vya - vy[b], dx, ya - y[b], half_dt);
-                d += mass[b] * c;
-                w[b] += ma * c;
-            }
-            if let Some(walls) = &m.mirror {
-                // Images: reflected velocity (u_x, −u_y), Eq. (9) on a only.
-                for &e in band.images(a) {
-                    let b = (e & INDEX) as usize;
-                    let dx = min_image(xa - x[b], length);
-                    let dy = ya - (2.0 * wall_y(e, walls) - y[b]);
-                    d += mass[b] * density_pair(m, vxa - vx[b], vya + vy[b], dx, dy, half_dt);
+        BUFFER.with_borrow_mut(|c| {
+            batch::density(isa, m, fields, band.pairs(), length, half_dt, c);
+            let partners = band.pairs().1;
+            for a in band.start..band.end {
+                let ma = mass[a];
+                let mut d = 0.0;
+                for k in band.pair_range(a) {
+                    let b = (partners[k] & INDEX) as usize;
+                    d += mass[b] * c[k];
+                    w[b] += ma * c[k];
                 }
+                if let Some(walls) = &m.mirror {
+                    let (xa, ya, vxa, vya) = (x[a], y[a], vx[a], vy[a]);
+                    // Images: reflected velocity (u_x, −u_y), Eq. (9) on a only.
+                    for &e in band.images(a) {
+                        let b = (e & INDEX) as usize;
+                        let dx = min_image(xa - x[b], length);
+                        let dy = ya - (2.0 * wall_y(e, walls) - y[b]);
+                        d += mass[b] * density_pair(m, vxa - vx[b], vya + vy[b], dx, dy, half_dt);
+                    }
+                }
+                w[a] += d;
             }
-            w[a] += d;
-        }
+        })
     });
+}
+
+thread_local! {
+    /// One band's pair values ([`batch`]); grows to the largest band once per thread.
+    static BUFFER: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// One band's pair forces (x, y) ([`batch`]).
+    static MOMENTUM_BUFFER: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
 
 /// The SPH vorticity ω_z = ∂v/∂x − ∂u/∂y [1/s] of every particle into `out` (zero for walls):
@@ -271,6 +334,105 @@ fn special_pair(kind_a: Kind, kind_b: Kind, f: &[[f64; 2]; 3], forces: &mut Forc
     }
 }
 
+/// What the momentum pass reads, shared by its scalar and its batch form.
+struct MomentumSweep<'a> {
+    m: &'a FluidModel,
+    p: &'a Particles,
+    sides: SideFields<'a>,
+    /// 1/m per particle (the pair list's copy).
+    inv_mass: &'a [f64],
+    length: f64,
+    support2: f64,
+}
+
+impl MomentumSweep<'_> {
+    /// The force on a due to b ([`total`] of [`pair_force`]), zero beyond the support.
+    #[inline(always)]
+    fn direct<const COHESION: bool>(&self, a: usize, b: usize) -> [f64; 2] {
+        let (x, y) = (&self.p.x, &self.p.y);
+        let dx = min_image(x[a] - x[b], self.length);
+        let dy = y[a] - y[b];
+        let r2 = dx * dx + dy * dy;
+        if r2 >= self.support2 {
+            return [0.0; 2];
+        }
+        let (sa, sb) = (self.sides.get(a), self.sides.get(b));
+        total(&pair_force::<COHESION>(self.m, &sa, &sb, dx, dy, r2))
+    }
+
+    /// One band of the momentum pass, the force of its k-th pair (a, b) on a given by
+    /// `pair(k, a, b)`: sums both halves of every pair and the images, adds the diagnostics
+    /// of the special pairs, and returns those.
+    #[inline(always)]
+    fn band<const COHESION: bool>(
+        &self,
+        band: &Band,
+        w: &mut Window<Rate>,
+        pair: impl Fn(usize, usize, usize) -> [f64; 2],
+    ) -> Forces {
+        let (m, p, sides, length, support2) =
+            (self.m, self.p, self.sides, self.length, self.support2);
+        let (x, y, kind, inv_mass) = (&p.x, &p.y, &p.kind, self.inv_mass);
+        let mut forces = Forces::default();
+        let partners = band.pairs().1;
+        for a in band.start..band.end {
+            let sa = sides.get(a);
+            let (xa, ya, inv_ma) = (x[a], y[a], inv_mass[a]);
+            let (mut fx, mut fy) = (0.0, 0.0);
+            for k in band.pair_range(a) {
+                let e = partners[k];
+                let b = (e & INDEX) as usize;
+                let [tx, ty] = pair(k, a, b);
+                fx += tx;
+                fy += ty;
+                let rb = &mut w[b];
+                rb.ax -= tx * inv_mass[b];
+                rb.ay -= ty * inv_mass[b];
+                if e & SPECIAL != 0 {
+                    let dx = min_image(xa - x[b], length);
+                    let dy = ya - y[b];
+                    let r2 = dx * dx + dy * dy;
+                    if r2 < support2 {
+                        let parts = pair_force::<COHESION>(m, &sa, &sides.get(b), dx, dy, r2);
+                        special_pair(kind[a], kind[b], &parts, &mut forces);
+                    }
+                }
+            }
+            if let Some(walls) = &m.mirror {
+                let (mut ix, mut iy) = (0.0, 0.0);
+                for &e in band.images(a) {
+                    let b = (e & INDEX) as usize;
+                    let wy = wall_y(e, walls);
+                    let dx = min_image(xa - x[b], length);
+                    let dy = ya - (2.0 * wy - y[b]);
+                    let img = image_side(p, b, wy, walls);
+                    let [tx, ty] = total(&pair_force::<COHESION>(
+                        m,
+                        &sa,
+                        &img,
+                        dx,
+                        dy,
+                        dx * dx + dy * dy,
+                    ));
+                    ix += tx;
+                    iy += ty;
+                }
+                fx += ix;
+                fy += iy;
+                // The walls feel the opposite of what their images do to the fluid.
+                if kind[a] == Kind::Fluid {
+                    forces.wall[0] -= ix;
+                    forces.wall[1] -= iy;
+                }
+            }
+            let ra = &mut w[a];
+            ra.ax += fx * inv_ma;
+            ra.ay += fy * inv_ma;
+        }
+        forces
+    }
+}
+
 /// Evaluates the acceleration of every fluid and fiber particle into `out` (walls get zero)
 /// by Eqs. (12) and (13), adding the body force `g` [m/s²]; `length` is the period in x [m].
 /// Returns the fluid force on the fibers (by term) and on the walls at these positions;
@@ -293,8 +455,10 @@ pub fn compute_rates(
         out: &mut [Rate],
         scratch: &mut [Forces],
     ) {
-        let (x, y, kind, inv_mass) = (&p.x, &p.y, &p.kind, &pairs.inv_mass);
+        let kind = &p.kind;
         let vv = viscous_velocities(m, p);
+        let sides = SideFields::new(p, vv);
+        let isa = m.isa;
         let support2 = m.kernel.support().powi(2);
         // The sums start from the body force (zero for walls).
         let start = |i: usize, r: &mut Rate| {
@@ -304,64 +468,33 @@ pub fn compute_rates(
                 Rate { ax: g.0, ay: g.1 }
             };
         };
+        let ctx = MomentumSweep {
+            m,
+            p,
+            sides,
+            inv_mass: &pairs.inv_mass,
+            length,
+            support2,
+        };
         pairs.sweep_from(out, scratch, start, |band: &Band, w: &mut Window<Rate>| {
-            let mut forces = Forces::default();
-            for a in band.start..band.end {
-                let sa = side(p, vv, a);
-                let (xa, ya, inv_ma) = (x[a], y[a], inv_mass[a]);
-                let (mut fx, mut fy) = (0.0, 0.0);
-                for &e in band.partners(a) {
-                    let b = (e & INDEX) as usize;
-                    let dx = min_image(xa - x[b], length);
-                    let dy = ya - y[b];
-                    let r2 = dx * dx + dy * dy;
-                    // A listed pair beyond the support (in the skin) contributes nothing.
-                    if r2 >= support2 {
-                        continue;
-                    }
-                    let parts = pair_force::<COHESION>(m, &sa, &side(p, vv, b), dx, dy, r2);
-                    let [tx, ty] = total(&parts);
-                    fx += tx;
-                    fy += ty;
-                    let rb = &mut w[b];
-                    rb.ax -= tx * inv_mass[b];
-                    rb.ay -= ty * inv_mass[b];
-                    if e & SPECIAL != 0 {
-                        special_pair(kind[a], kind[b], &parts, &mut forces);
-                    }
-                }
-                if let Some(walls) = &m.mirror {
-                    let (mut ix, mut iy) = (0.0, 0.0);
-                    for &e in band.images(a) {
-                        let b = (e & INDEX) as usize;
-                        let wy = wall_y(e, walls);
-                        let dx = min_image(xa - x[b], length);
-                        let dy = ya - (2.0 * wy - y[b]);
-                        let img = image_side(p, b, wy, walls);
-                        let [tx, ty] = total(&pair_force::<COHESION>(
-                            m,
-                            &sa,
-                            &img,
-                            dx,
-                            dy,
-                            dx * dx + dy * dy,
-                        ));
-                        ix += tx;
-                        iy += ty;
-                    }
-                    fx += ix;
-                    fy += iy;
-                    // The walls feel the opposite of what their images do to the fluid.
-                    if kind[a] == Kind::Fluid {
-                        forces.wall[0] -= ix;
-                        forces.wall[1] -= iy;
-                    }
-                }
-                let ra = &mut w[a];
-                ra.ax += fx * inv_ma;
-                ra.ay += fy * inv_ma;
+            if isa.batch_momentum() {
+                MOMENTUM_BUFFER.with_borrow_mut(|(tx, ty)| {
+                    batch::momentum::<COHESION>(
+                        isa,
+                        m,
+                        &p.x,
+                        &p.y,
+                        sides,
+                        band.pairs(),
+                        length,
+                        tx,
+                        ty,
+                    );
+                    ctx.band::<COHESION>(band, w, |k, _, _| [tx[k], ty[k]])
+                })
+            } else {
+                ctx.band::<COHESION>(band, w, |_, a, b| ctx.direct::<COHESION>(a, b))
             }
-            forces
         });
     }
     out.resize(p.len(), Rate::default());

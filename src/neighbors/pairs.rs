@@ -41,6 +41,9 @@ pub struct Band {
     pub reach: usize,
     offsets: Vec<u32>,
     partners: Vec<u32>,
+    /// The first particle of each entry of `partners` (the flat form of `offsets`, so that a
+    /// band's pairs can be evaluated in one long loop: [`crate::fluid::batch`]).
+    firsts: Vec<u32>,
     image_offsets: Vec<u32>,
     images: Vec<u32>,
 }
@@ -51,6 +54,21 @@ impl Band {
     pub fn partners(&self, a: usize) -> &[u32] {
         let k = a - self.start;
         &self.partners[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+
+    /// Where the partners of particle `a` lie among the band's pairs (indices into
+    /// [`Band::pairs`]).
+    #[inline(always)]
+    pub fn pair_range(&self, a: usize) -> std::ops::Range<usize> {
+        let k = a - self.start;
+        self.offsets[k] as usize..self.offsets[k + 1] as usize
+    }
+
+    /// All of the band's pairs, flat: the first particles and the partner entries (index |
+    /// [`SPECIAL`]), in the order of the particles' [`Band::partners`].
+    #[inline(always)]
+    pub fn pairs(&self) -> (&[u32], &[u32]) {
+        (&self.firsts, &self.partners)
     }
 
     /// The mirror images particle `a` sees (entries: index of the imaged particle |
@@ -308,6 +326,7 @@ impl PairBands {
         self.bands.par_iter_mut().for_each(|band| {
             band.offsets.clear();
             band.partners.clear();
+            band.firsts.clear();
             band.image_offsets.clear();
             band.images.clear();
             for a in band.start..band.end {
@@ -323,6 +342,7 @@ impl PairBands {
                     let special = !(fluid_a && kind[b] == Kind::Fluid);
                     partners.push(b as u32 | if special { SPECIAL } else { 0 });
                 });
+                band.firsts.resize(partners.len(), a as u32);
                 debug_assert!(partners
                     .iter()
                     .all(|&e| ((e & INDEX) as usize) < band.reach));

@@ -1,0 +1,293 @@
+//! The pair terms of a band evaluated in one long loop over its flat pair list, so that the
+//! compiler can vectorise them (the square root and the division of every pair, which bound
+//! the per-particle loops, then run several pairs to an instruction).
+//!
+//! The per-particle loops of [`crate::fluid::rates`] run over the ~6 partners of one particle:
+//! too short to vectorise, and every pair waits on the divider for its √ and its 1/r. Here a
+//! band's pairs (a few thousand) are evaluated first, pair by pair into a buffer, by the same
+//! `#[inline(always)]` functions the scalar code uses; the rates then gather the buffer in the
+//! per-particle order. Each pair's value is computed by the same operations in the same order
+//! (no fused multiply–add, no reassociation: the vector code is lane by lane the scalar code),
+//! so the results are bit for bit those of the scalar loops, whichever instruction set runs.
+//!
+//! The instruction set is chosen once at run time ([`Isa::detected`]): AVX-512, AVX2 or the
+//! x86-64 baseline (SSE2), and the portable code elsewhere. The binary is built for the
+//! baseline, so it runs on any x86-64 machine.
+
+use super::rates::{density_pair, pair_force, total, SideFields};
+use super::FluidModel;
+use crate::neighbors::min_image;
+use crate::neighbors::pairs::INDEX;
+use std::sync::OnceLock;
+
+/// The instruction set the batch loops run with. Only [`Isa::detected`] and
+/// [`Isa::available`] make one, so a value always names one this CPU has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Isa(Level);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Level {
+    /// The target's baseline (SSE2 on x86-64), or any other architecture.
+    Baseline,
+    /// AVX2 (4 f64 lanes).
+    Avx2,
+    /// AVX-512 F/VL/DQ (8 f64 lanes, masked gathers).
+    Avx512,
+}
+
+impl Isa {
+    /// The target's baseline: runs everywhere.
+    pub const BASELINE: Isa = Isa(Level::Baseline);
+
+    /// The best instruction set this CPU has (detected once). The environment variable
+    /// `FIBERSPH_ISA=baseline|avx2` caps it (for comparisons; the results are the same).
+    pub fn detected() -> Isa {
+        static ISA: OnceLock<Isa> = OnceLock::new();
+        *ISA.get_or_init(|| {
+            let cap = match std::env::var("FIBERSPH_ISA").as_deref() {
+                Ok("baseline") => Level::Baseline,
+                Ok("avx2") => Level::Avx2,
+                _ => Level::Avx512,
+            };
+            let best = Isa::available().into_iter().last().unwrap_or(Isa::BASELINE);
+            Isa(best.0.min(cap))
+        })
+    }
+
+    /// The instruction sets this CPU can run, from the baseline up.
+    pub fn available() -> Vec<Isa> {
+        #[allow(unused_mut)]
+        let mut v = vec![Isa::BASELINE];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if is_x86_feature_detected!("avx2") {
+                v.push(Isa(Level::Avx2));
+            }
+            if is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx512vl")
+                && is_x86_feature_detected!("avx512dq")
+            {
+                v.push(Isa(Level::Avx512));
+            }
+        }
+        v
+    }
+
+    /// Whether the momentum pass runs in batch form: only with AVX-512, whose gathers make the
+    /// vectorised loop pay (with AVX2 the compiler keeps it scalar, and the per-particle loop
+    /// of [`crate::fluid::rates`] is faster; measured in docs/performance.md).
+    pub fn batch_momentum(self) -> bool {
+        self.0 == Level::Avx512
+    }
+
+    /// Name for reports: "baseline", "avx2" or "avx512".
+    pub fn name(self) -> &'static str {
+        match self.0 {
+            Level::Baseline => "baseline",
+            Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Per-particle fields a batch loop reads.
+#[derive(Clone, Copy)]
+pub struct Fields<'a> {
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+    pub vx: &'a [f64],
+    pub vy: &'a [f64],
+}
+
+/// Index i clamped into a slice of length `n` > 0: lets the compiler drop the bounds checks
+/// (which would stop vectorisation); the pair list only holds valid indices, so this never
+/// changes one.
+#[inline(always)]
+fn clamp(i: u32, n: usize) -> usize {
+    (i as usize).min(n - 1)
+}
+
+/// Eq. (9)'s pair factor ([`density_pair`]) of every pair (firsts[k], partners[k]) into `out`.
+#[inline(always)]
+fn density_body(
+    m: &FluidModel,
+    f: Fields,
+    firsts: &[u32],
+    partners: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+) {
+    let n = f.x.len();
+    if n == 0 {
+        return;
+    }
+    let (x, y, vx, vy) = (&f.x[..n], &f.y[..n], &f.vx[..n], &f.vy[..n]);
+    let len = out.len();
+    let (firsts, partners) = (&firsts[..len], &partners[..len]);
+    for k in 0..len {
+        let a = clamp(firsts[k], n);
+        let b = clamp(partners[k] & INDEX, n);
+        let dx = min_image(x[a] - x[b], length);
+        out[k] = density_pair(m, vx[a] - vx[b], vy[a] - vy[b], dx, y[a] - y[b], half_dt);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn density_avx2(
+    m: &FluidModel,
+    f: Fields,
+    firsts: &[u32],
+    partners: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+) {
+    density_body(m, f, firsts, partners, length, half_dt, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
+unsafe fn density_avx512(
+    m: &FluidModel,
+    f: Fields,
+    firsts: &[u32],
+    partners: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+) {
+    density_body(m, f, firsts, partners, length, half_dt, out)
+}
+
+/// Eq. (9)'s pair factor of a band's pairs into `out` (resized to their number), with `isa`.
+pub fn density(
+    isa: Isa,
+    m: &FluidModel,
+    f: Fields,
+    pairs: (&[u32], &[u32]),
+    length: f64,
+    half_dt: f64,
+    out: &mut Vec<f64>,
+) {
+    let (firsts, partners) = pairs;
+    assert_eq!(firsts.len(), partners.len());
+    out.resize(firsts.len(), 0.0);
+    match isa.0 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: an `Isa` names an instruction set `Isa::available` detected on this CPU.
+        Level::Avx2 => unsafe { density_avx2(m, f, firsts, partners, length, half_dt, out) },
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx512 => unsafe { density_avx512(m, f, firsts, partners, length, half_dt, out) },
+        _ => density_body(m, f, firsts, partners, length, half_dt, out),
+    }
+}
+
+/// Eqs. (12)–(13): the total force on the first particle of every pair, (`tx`, `ty`) [N per m
+/// of depth] ([`total`] of [`pair_force`]), zero for a listed pair beyond the support (which
+/// contributes nothing).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn momentum_body<const COHESION: bool>(
+    m: &FluidModel,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    firsts: &[u32],
+    partners: &[u32],
+    length: f64,
+    tx: &mut [f64],
+    ty: &mut [f64],
+) {
+    let n = s.len();
+    if n == 0 {
+        return;
+    }
+    let (x, y, s) = (&x[..n], &y[..n], s.cut(n));
+    let len = tx.len();
+    let (firsts, partners, ty) = (&firsts[..len], &partners[..len], &mut ty[..len]);
+    let one = |k: usize| momentum_pair::<COHESION>(m, x, y, s, (firsts, partners), length, k);
+    for k in 0..len {
+        (tx[k], ty[k]) = one(k);
+    }
+}
+
+/// The force on a due to b of the k-th pair (a, b), zero beyond the support (see
+/// [`momentum_body`]).
+#[inline(always)]
+fn momentum_pair<const COHESION: bool>(
+    m: &FluidModel,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    (firsts, partners): (&[u32], &[u32]),
+    length: f64,
+    k: usize,
+) -> (f64, f64) {
+    let n = x.len();
+    let a = clamp(firsts[k], n);
+    let b = clamp(partners[k] & INDEX, n);
+    let dx = min_image(x[a] - x[b], length);
+    let dy = y[a] - y[b];
+    let r2 = dx * dx + dy * dy;
+    let [fx, fy] = total(&pair_force::<COHESION>(m, &s.get(a), &s.get(b), dx, dy, r2));
+    let inside = r2 < m.kernel.support().powi(2);
+    (if inside { fx } else { 0.0 }, if inside { fy } else { 0.0 })
+}
+
+macro_rules! momentum_isa {
+    ($name:ident, $features:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $name<const COHESION: bool>(
+            m: &FluidModel,
+            x: &[f64],
+            y: &[f64],
+            s: SideFields,
+            firsts: &[u32],
+            partners: &[u32],
+            length: f64,
+            tx: &mut [f64],
+            ty: &mut [f64],
+        ) {
+            momentum_body::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty)
+        }
+    };
+}
+momentum_isa!(momentum_avx2, "avx2");
+momentum_isa!(momentum_avx512, "avx512f,avx512vl,avx512dq,avx2");
+
+/// The force on the first particle of each of a band's pairs into (`tx`, `ty`) (resized to
+/// their number), with `isa`; see [`momentum_body`].
+#[allow(clippy::too_many_arguments)]
+pub(super) fn momentum<const COHESION: bool>(
+    isa: Isa,
+    m: &FluidModel,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    pairs: (&[u32], &[u32]),
+    length: f64,
+    tx: &mut Vec<f64>,
+    ty: &mut Vec<f64>,
+) {
+    let (firsts, partners) = pairs;
+    assert_eq!(firsts.len(), partners.len());
+    tx.resize(firsts.len(), 0.0);
+    ty.resize(firsts.len(), 0.0);
+    match isa.0 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `density`.
+        Level::Avx2 => unsafe {
+            momentum_avx2::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty)
+        },
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx512 => unsafe {
+            momentum_avx512::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty)
+        },
+        _ => momentum_body::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty),
+    }
+}
