@@ -509,6 +509,7 @@ fn cmd_bench(
     } else {
         threads
     };
+    let isa = fibersph::fluid::batch::Isa::detected().name();
     let mut results = Vec::new();
     for &t in &threads {
         let mut runs = Vec::new();
@@ -522,8 +523,8 @@ fn cmd_bench(
         let mem_mb = med.peak_memory_bytes.map(|b| b as f64 / 1e6);
         if !json {
             println!(
-                "fibersph-{} case={} threads={} particles={} steps={} wall_s={:.2} updates_per_s={:.3e} (min {:.3e}, max {:.3e}, {} runs)",
-                fibersph::VERSION, case.name, t, med.n_fluid, steps, med.wall_s, med.updates_per_s, lo, hi, runs.len()
+                "fibersph-{} case={} threads={} isa={} particles={} steps={} wall_s={:.2} updates_per_s={:.3e} (min {:.3e}, max {:.3e}, {} runs)",
+                fibersph::VERSION, case.name, t, isa, med.n_fluid, steps, med.wall_s, med.updates_per_s, lo, hi, runs.len()
             );
             println!(
                 "  per step [us]: neighbors {:.1} ({} builds, {:.2} pairs/particle), density {:.1}, forces {:.1}, fiber {:.1}, integrate {:.1}; peak memory {}",
@@ -533,7 +534,7 @@ fn cmd_bench(
             );
         }
         results.push(serde_json::json!({
-            "case": case.name, "threads": t, "particles": med.n_fluid,
+            "case": case.name, "threads": t, "isa": isa, "particles": med.n_fluid,
             "particles_total": med.n_total, "steps": steps, "wall_s": med.wall_s,
             "updates_per_s": med.updates_per_s, "updates_per_s_min": lo,
             "updates_per_s_max": hi, "runs": runs.len(), "phase_per_step_s": ph,

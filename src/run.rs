@@ -235,6 +235,7 @@ fn new_info(case: &Case, cfg: &RunConfig) -> RunInfo {
         git_hash: runinfo::git_hash(),
         case: case.name.clone(),
         threads: cfg.threads,
+        isa: crate::fluid::batch::Isa::detected().name().to_string(),
         started: runinfo::now_utc(),
         ended: None,
         status: Status::Running,

@@ -24,6 +24,9 @@ pub struct RunInfo {
     pub git_hash: Option<String>,
     pub case: String,
     pub threads: usize,
+    /// The instruction set of the pair loops ("baseline", "avx2", "avx512"; the results do not
+    /// depend on it).
+    pub isa: String,
     /// Start time, UTC, ISO 8601.
     pub started: String,
     pub ended: Option<String>,
