@@ -14,8 +14,9 @@
 //! x86-64 baseline (SSE2), and the portable code elsewhere. The binary is built for the
 //! baseline, so it runs on any x86-64 machine.
 
-use super::rates::{density_pair, pair_force, total, SideFields};
+use super::rates::{density_pair, pair_force, total, wall_y, SideFields};
 use super::FluidModel;
+use crate::boundary::walls::MirrorWalls;
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::INDEX;
 use std::sync::OnceLock;
@@ -98,6 +99,7 @@ pub struct Fields<'a> {
     pub y: &'a [f64],
     pub vx: &'a [f64],
     pub vy: &'a [f64],
+    pub mass: &'a [f64],
 }
 
 /// Index i clamped into a slice of length `n` > 0: lets the compiler drop the bounds checks
@@ -289,5 +291,204 @@ pub(super) fn momentum<const COHESION: bool>(
             momentum_avx512::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty)
         },
         _ => momentum_body::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty),
+    }
+}
+
+/// Eq. (9) on a from the mirror image (entry `images[k]`) of fluid particle b that the k-th
+/// image pair's a sees: m_b times [`density_pair`] with the reflected velocity (u_x, −u_y).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn density_images_body(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    f: Fields,
+    firsts: &[u32],
+    images: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+) {
+    let n = f.x.len();
+    if n == 0 {
+        return;
+    }
+    let (x, y, vx, vy, mass) = (&f.x[..n], &f.y[..n], &f.vx[..n], &f.vy[..n], &f.mass[..n]);
+    let len = out.len();
+    let (firsts, images) = (&firsts[..len], &images[..len]);
+    for k in 0..len {
+        let a = clamp(firsts[k], n);
+        let e = images[k];
+        let b = clamp(e & INDEX, n);
+        let dx = min_image(x[a] - x[b], length);
+        let dy = y[a] - (2.0 * wall_y(e, walls) - y[b]);
+        out[k] = mass[b] * density_pair(m, vx[a] - vx[b], vy[a] + vy[b], dx, dy, half_dt);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn density_images_avx2(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    f: Fields,
+    firsts: &[u32],
+    images: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+) {
+    density_images_body(m, walls, f, firsts, images, length, half_dt, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn density_images_avx512(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    f: Fields,
+    firsts: &[u32],
+    images: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+) {
+    density_images_body(m, walls, f, firsts, images, length, half_dt, out)
+}
+
+/// Eq. (9) from the mirror images of a band ([`density_images_body`]) into `out` (resized to
+/// their number), with `isa`.
+#[allow(clippy::too_many_arguments)]
+pub fn density_images(
+    isa: Isa,
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    f: Fields,
+    images: (&[u32], &[u32]),
+    length: f64,
+    half_dt: f64,
+    out: &mut Vec<f64>,
+) {
+    let (firsts, images) = images;
+    assert_eq!(firsts.len(), images.len());
+    out.resize(firsts.len(), 0.0);
+    match isa.0 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `density`.
+        Level::Avx2 => unsafe {
+            density_images_avx2(m, walls, f, firsts, images, length, half_dt, out)
+        },
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx512 => unsafe {
+            density_images_avx512(m, walls, f, firsts, images, length, half_dt, out)
+        },
+        _ => density_images_body(m, walls, f, firsts, images, length, half_dt, out),
+    }
+}
+
+/// The force on a [N per m of depth] ([`total`] of [`pair_force`]) due to the mirror image
+/// `e` (an image-list entry: index | [`crate::neighbors::pairs::IMAGE_TOP`]) of a fluid
+/// particle, for the scalar and the batch loops alike.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn image_force<const COHESION: bool>(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    a: usize,
+    e: u32,
+    length: f64,
+) -> [f64; 2] {
+    let n = s.len();
+    let (x, y, s) = (&x[..n], &y[..n], s.cut(n));
+    let a = a.min(n - 1);
+    let b = clamp(e & INDEX, n);
+    let wy = wall_y(e, walls);
+    let dx = min_image(x[a] - x[b], length);
+    let dy = y[a] - (2.0 * wy - y[b]);
+    let img = s.image(b, y[b], wy, walls);
+    total(&pair_force::<COHESION>(
+        m,
+        &s.get(a),
+        &img,
+        dx,
+        dy,
+        dx * dx + dy * dy,
+    ))
+}
+
+/// [`image_force`] of every image pair of a band.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn momentum_images_body<const COHESION: bool>(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    (firsts, images): (&[u32], &[u32]),
+    length: f64,
+    tx: &mut [f64],
+    ty: &mut [f64],
+) {
+    let n = s.len();
+    if n == 0 {
+        return;
+    }
+    let len = tx.len();
+    let (firsts, images, ty) = (&firsts[..len], &images[..len], &mut ty[..len]);
+    for k in 0..len {
+        let [fx, fy] =
+            image_force::<COHESION>(m, walls, x, y, s, firsts[k] as usize, images[k], length);
+        tx[k] = fx;
+        ty[k] = fy;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn momentum_images_avx512<const COHESION: bool>(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    images: (&[u32], &[u32]),
+    length: f64,
+    tx: &mut [f64],
+    ty: &mut [f64],
+) {
+    momentum_images_body::<COHESION>(m, walls, x, y, s, images, length, tx, ty)
+}
+
+/// The image forces of a band into (`tx`, `ty`) (resized to their number), with `isa` (the
+/// batch form of the momentum pass runs with AVX-512 only, [`Isa::batch_momentum`]).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn momentum_images<const COHESION: bool>(
+    isa: Isa,
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    images: (&[u32], &[u32]),
+    length: f64,
+    tx: &mut Vec<f64>,
+    ty: &mut Vec<f64>,
+) {
+    assert_eq!(images.0.len(), images.1.len());
+    tx.resize(images.0.len(), 0.0);
+    ty.resize(images.0.len(), 0.0);
+    match isa.0 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `density`.
+        Level::Avx512 => unsafe {
+            momentum_images_avx512::<COHESION>(m, walls, x, y, s, images, length, tx, ty)
+        },
+        _ => momentum_images_body::<COHESION>(m, walls, x, y, s, images, length, tx, ty),
     }
 }

@@ -93,6 +93,23 @@ impl<'a> SideFields<'a> {
         }
     }
 
+    /// The mirror image of fluid particle b (at height `yb` [m]) in the wall at `wall_y` [m]:
+    /// with mirror walls the viscous velocities are the particles' own, so the image's is
+    /// −v_b (no slip).
+    #[inline(always)]
+    pub(super) fn image(&self, b: usize, yb: f64, wall_y: f64, w: &MirrorWalls) -> Side {
+        Side {
+            mass: self.mass[b],
+            inv_rho: self.inv_rho[b],
+            // Hydrostatic correction for g_y: p(y') = p_b + ρ_b g_y (y' − y_b), so
+            // p'/ρ_b² = p_b/ρ_b² + 2 g_y (H_wall − y_b)/ρ_b.
+            p_over_rho2: self.p_over_rho2[b] + 2.0 * w.g_y * (wall_y - yb) * self.inv_rho[b],
+            visc_vx: -self.visc_vx[b],
+            visc_vy: -self.visc_vy[b],
+            cohesion: w.cohesion,
+        }
+    }
+
     #[inline(always)]
     pub(super) fn get(&self, i: usize) -> Side {
         Side {
@@ -106,23 +123,8 @@ impl<'a> SideFields<'a> {
     }
 }
 
-/// The mirror image of fluid particle b in the wall at `wall_y`.
 #[inline(always)]
-fn image_side(p: &Particles, b: usize, wall_y: f64, w: &MirrorWalls) -> Side {
-    Side {
-        mass: p.mass[b],
-        inv_rho: p.inv_rho[b],
-        // Hydrostatic correction for g_y: p(y') = p_b + ρ_b g_y (y' − y_b), so
-        // p'/ρ_b² = p_b/ρ_b² + 2 g_y (H_wall − y_b)/ρ_b.
-        p_over_rho2: p.p_over_rho2[b] + 2.0 * w.g_y * (wall_y - p.y[b]) * p.inv_rho[b],
-        visc_vx: -p.vx[b],
-        visc_vy: -p.vy[b],
-        cohesion: w.cohesion,
-    }
-}
-
-#[inline(always)]
-fn wall_y(code: u32, w: &MirrorWalls) -> f64 {
+pub(super) fn wall_y(code: u32, w: &MirrorWalls) -> f64 {
     if code & IMAGE_TOP != 0 {
         w.height
     } else {
@@ -207,10 +209,23 @@ pub fn compute_density_rates(
     let (x, y, vx, vy, mass) = (&p.x, &p.y, &p.vx, &p.vy, &p.mass);
     let zero = |_: usize, d: &mut f64| *d = 0.0;
     let isa = m.isa;
-    let fields = Fields { x, y, vx, vy };
+    let fields = Fields { x, y, vx, vy, mass };
     pairs.sweep_from(out, &mut none, zero, |band: &Band, w: &mut Window<f64>| {
-        BUFFER.with_borrow_mut(|c| {
+        BUFFER.with_borrow_mut(|buf| {
+            let (c, ci) = (&mut buf.c, &mut buf.ci);
             batch::density(isa, m, fields, band.pairs(), length, half_dt, c);
+            if let Some(walls) = &m.mirror {
+                batch::density_images(
+                    isa,
+                    m,
+                    walls,
+                    fields,
+                    band.image_pairs(),
+                    length,
+                    half_dt,
+                    ci,
+                );
+            }
             let partners = band.pairs().1;
             for a in band.start..band.end {
                 let ma = mass[a];
@@ -220,14 +235,10 @@ pub fn compute_density_rates(
                     d += mass[b] * c[k];
                     w[b] += ma * c[k];
                 }
-                if let Some(walls) = &m.mirror {
-                    let (xa, ya, vxa, vya) = (x[a], y[a], vx[a], vy[a]);
-                    // Images: reflected velocity (u_x, −u_y), Eq. (9) on a only.
-                    for &e in band.images(a) {
-                        let b = (e & INDEX) as usize;
-                        let dx = min_image(xa - x[b], length);
-                        let dy = ya - (2.0 * wall_y(e, walls) - y[b]);
-                        d += mass[b] * density_pair(m, vxa - vx[b], vya + vy[b], dx, dy, half_dt);
+                if m.mirror.is_some() {
+                    // Images: Eq. (9) on a only.
+                    for k in band.image_range(a) {
+                        d += ci[k];
                     }
                 }
                 w[a] += d;
@@ -236,12 +247,22 @@ pub fn compute_density_rates(
     });
 }
 
+/// One band's pair values of the batch loops ([`batch`]), per thread: grown to the largest
+/// band once, then reused.
+#[derive(Default)]
+struct Buffers {
+    /// Density pass: pairs, images.
+    c: Vec<f64>,
+    ci: Vec<f64>,
+    /// Momentum pass: pair forces, image forces (x, y).
+    tx: Vec<f64>,
+    ty: Vec<f64>,
+    ix: Vec<f64>,
+    iy: Vec<f64>,
+}
+
 thread_local! {
-    /// One band's pair values ([`batch`]); grows to the largest band once per thread.
-    static BUFFER: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-    /// One band's pair forces (x, y) ([`batch`]).
-    static MOMENTUM_BUFFER: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
-        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    static BUFFER: std::cell::RefCell<Buffers> = std::cell::RefCell::new(Buffers::default());
 }
 
 /// The SPH vorticity ω_z = ∂v/∂x − ∂u/∂y [1/s] of every particle into `out` (zero for walls):
@@ -360,6 +381,24 @@ impl MomentumSweep<'_> {
         total(&pair_force::<COHESION>(self.m, &sa, &sb, dx, dy, r2))
     }
 
+    /// The force on a due to the mirror image `e` (an image-list entry) of a fluid particle.
+    #[inline(always)]
+    fn direct_image<const COHESION: bool>(&self, a: usize, e: u32) -> [f64; 2] {
+        let Some(walls) = &self.m.mirror else {
+            return [0.0; 2];
+        };
+        batch::image_force::<COHESION>(
+            self.m,
+            walls,
+            &self.p.x,
+            &self.p.y,
+            self.sides,
+            a,
+            e,
+            self.length,
+        )
+    }
+
     /// One band of the momentum pass, the force of its k-th pair (a, b) on a given by
     /// `pair(k, a, b)`: sums both halves of every pair and the images, adds the diagnostics
     /// of the special pairs, and returns those.
@@ -369,6 +408,7 @@ impl MomentumSweep<'_> {
         band: &Band,
         w: &mut Window<Rate>,
         pair: impl Fn(usize, usize, usize) -> [f64; 2],
+        image: impl Fn(usize, usize, u32) -> [f64; 2],
     ) -> Forces {
         let (m, p, sides, length, support2) =
             (self.m, self.p, self.sides, self.length, self.support2);
@@ -398,22 +438,11 @@ impl MomentumSweep<'_> {
                     }
                 }
             }
-            if let Some(walls) = &m.mirror {
+            if m.mirror.is_some() {
                 let (mut ix, mut iy) = (0.0, 0.0);
-                for &e in band.images(a) {
-                    let b = (e & INDEX) as usize;
-                    let wy = wall_y(e, walls);
-                    let dx = min_image(xa - x[b], length);
-                    let dy = ya - (2.0 * wy - y[b]);
-                    let img = image_side(p, b, wy, walls);
-                    let [tx, ty] = total(&pair_force::<COHESION>(
-                        m,
-                        &sa,
-                        &img,
-                        dx,
-                        dy,
-                        dx * dx + dy * dy,
-                    ));
+                let images = band.image_pairs().1;
+                for k in band.image_range(a) {
+                    let [tx, ty] = image(k, a, images[k]);
                     ix += tx;
                     iy += ty;
                 }
@@ -478,22 +507,30 @@ pub fn compute_rates(
         };
         pairs.sweep_from(out, scratch, start, |band: &Band, w: &mut Window<Rate>| {
             if isa.batch_momentum() {
-                MOMENTUM_BUFFER.with_borrow_mut(|(tx, ty)| {
-                    batch::momentum::<COHESION>(
-                        isa,
-                        m,
-                        &p.x,
-                        &p.y,
-                        sides,
-                        band.pairs(),
-                        length,
-                        tx,
-                        ty,
-                    );
-                    ctx.band::<COHESION>(band, w, |k, _, _| [tx[k], ty[k]])
+                BUFFER.with_borrow_mut(|buf| {
+                    let Buffers { tx, ty, ix, iy, .. } = buf;
+                    let (x, y) = (&p.x, &p.y);
+                    batch::momentum::<COHESION>(isa, m, x, y, sides, band.pairs(), length, tx, ty);
+                    if let Some(walls) = &m.mirror {
+                        let images = band.image_pairs();
+                        batch::momentum_images::<COHESION>(
+                            isa, m, walls, x, y, sides, images, length, ix, iy,
+                        );
+                    }
+                    ctx.band::<COHESION>(
+                        band,
+                        w,
+                        |k, _, _| [tx[k], ty[k]],
+                        |k, _, _| [ix[k], iy[k]],
+                    )
                 })
             } else {
-                ctx.band::<COHESION>(band, w, |_, a, b| ctx.direct::<COHESION>(a, b))
+                ctx.band::<COHESION>(
+                    band,
+                    w,
+                    |_, a, b| ctx.direct::<COHESION>(a, b),
+                    |_, a, e| ctx.direct_image::<COHESION>(a, e),
+                )
             }
         });
     }

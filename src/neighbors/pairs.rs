@@ -46,6 +46,8 @@ pub struct Band {
     firsts: Vec<u32>,
     image_offsets: Vec<u32>,
     images: Vec<u32>,
+    /// The particle that sees each entry of `images` (as `firsts` for `partners`).
+    image_firsts: Vec<u32>,
 }
 
 impl Band {
@@ -62,6 +64,21 @@ impl Band {
     pub fn pair_range(&self, a: usize) -> std::ops::Range<usize> {
         let k = a - self.start;
         self.offsets[k] as usize..self.offsets[k + 1] as usize
+    }
+
+    /// Where the images particle `a` sees lie among the band's images (indices into
+    /// [`Band::image_pairs`]).
+    #[inline(always)]
+    pub fn image_range(&self, a: usize) -> std::ops::Range<usize> {
+        let k = a - self.start;
+        self.image_offsets[k] as usize..self.image_offsets[k + 1] as usize
+    }
+
+    /// All of the band's images, flat: the particles that see them and the image entries
+    /// (index of the imaged particle | [`IMAGE_TOP`]), in the order of [`Band::images`].
+    #[inline(always)]
+    pub fn image_pairs(&self) -> (&[u32], &[u32]) {
+        (&self.image_firsts, &self.images)
     }
 
     /// All of the band's pairs, flat: the first particles and the partner entries (index |
@@ -329,6 +346,7 @@ impl PairBands {
             band.firsts.clear();
             band.image_offsets.clear();
             band.images.clear();
+            band.image_firsts.clear();
             for a in band.start..band.end {
                 band.offsets.push(band.partners.len() as u32);
                 band.image_offsets.push(band.images.len() as u32);
@@ -365,6 +383,7 @@ impl PairBands {
                         }
                     });
                 }
+                band.image_firsts.resize(band.images.len(), a as u32);
             }
             band.offsets.push(band.partners.len() as u32);
             band.image_offsets.push(band.images.len() as u32);
