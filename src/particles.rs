@@ -46,7 +46,6 @@ pub struct Particles {
     /// Rates from the last force evaluation (fluid only; zero for walls).
     pub ax: Vec<f64>,
     pub ay: Vec<f64>,
-    pub drho: Vec<f64>,
     /// Derived from p and ρ after every density update (not carried through the sort):
     /// P/ρ² [m⁵/(kg s²)] and 1/ρ [m³/kg], so that the pair loop has no per-pair division by ρ.
     pub p_over_rho2: Vec<f64>,
@@ -82,7 +81,6 @@ impl Particles {
         self.cohesion.push(cohesion);
         self.ax.push(0.0);
         self.ay.push(0.0);
-        self.drho.push(0.0);
         self.p_over_rho2.push(0.0);
         self.inv_rho.push(1.0 / rho);
         self.kind.push(kind);
@@ -103,8 +101,8 @@ impl Particles {
     }
 
     /// Applies the permutation `perm` (new index i takes old index perm[i]) to the state
-    /// arrays. The derived arrays (`p`, `p_over_rho2`, `inv_rho`, `visc_vx`, `visc_vy`,
-    /// `drho`) are not carried: a step recomputes them after the sort, before any use.
+    /// arrays. The derived arrays (`p`, `p_over_rho2`, `inv_rho`, `visc_vx`,
+    /// `visc_vy`) are not carried: a step recomputes them after the sort, before any use.
     ///
     /// Between two steps few particles change cell, so only the entries that move are
     /// copied, unless more than an eighth do. `scratch` holds the buffers, so no allocation
@@ -142,7 +140,6 @@ impl Particles {
             &mut self.inv_rho,
             &mut self.visc_vx,
             &mut self.visc_vy,
-            &mut self.drho,
         ] {
             arr.resize(n, 0.0);
         }

@@ -298,7 +298,6 @@ impl Simulation {
         for (i, r) in sim.rates.iter().enumerate() {
             p.ax[i] = r.ax;
             p.ay[i] = r.ay;
-            p.drho[i] = sim.density_rates[i];
             if p.kind[i] != Kind::Wall {
                 v2 = v2.max(p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]);
                 a2 = a2.max(r.ax * r.ax + r.ay * r.ay);
@@ -661,7 +660,6 @@ impl Simulation {
             (
                 p.rho.par_chunks_mut(chunk),
                 p.p.par_chunks_mut(chunk),
-                p.drho.par_chunks_mut(chunk),
                 p.vx.par_chunks_mut(chunk),
                 p.vy.par_chunks_mut(chunk),
                 p.p_over_rho2.par_chunks_mut(chunk),
@@ -672,7 +670,7 @@ impl Simulation {
             )
                 .into_par_iter()
                 .enumerate()
-                .for_each(|(c, (rho, pp, drho, vx, vy, por2, irho, ax, ay, kind))| {
+                .for_each(|(c, (rho, pp, vx, vy, por2, irho, ax, ay, kind))| {
                     let d = &d[c * chunk..c * chunk + rho.len()];
                     for k in 0..rho.len() {
                         if kind[k] == Kind::Wall {
@@ -682,7 +680,6 @@ impl Simulation {
                             continue;
                         }
                         // Fluid and fiber particles (SPH particles both): Eq. (9), Eq. (11).
-                        drho[k] = d[k];
                         rho[k] += dt * d[k];
                         pp[k] = eos::pressure(rho[k], rho0, c2);
                         irho[k] = 1.0 / rho[k];

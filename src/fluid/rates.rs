@@ -231,9 +231,10 @@ pub fn compute_density_rates(
                 let ma = mass[a];
                 let mut d = 0.0;
                 for k in band.pair_range(a) {
-                    let b = (partners[k] & INDEX) as usize;
-                    d += mass[b] * c[k];
-                    w[b] += ma * c[k];
+                    let e = partners[k];
+                    d += mass[(e & INDEX) as usize] * c[k];
+                    // SAFETY: e is one of this band's partner entries.
+                    unsafe { *w.partner_unchecked(e) += ma * c[k] };
                 }
                 if m.mirror.is_some() {
                     // Images: Eq. (9) on a only.
@@ -425,7 +426,8 @@ impl MomentumSweep<'_> {
                 let [tx, ty] = pair(k, a, b);
                 fx += tx;
                 fy += ty;
-                let rb = &mut w[b];
+                // SAFETY: e is one of this band's partner entries.
+                let rb = unsafe { w.partner_unchecked(e) };
                 rb.ax -= tx * inv_mass[b];
                 rb.ay -= ty * inv_mass[b];
                 if e & SPECIAL != 0 {

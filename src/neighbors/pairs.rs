@@ -103,6 +103,22 @@ pub struct Window<'a, T> {
     data: &'a mut [T],
 }
 
+impl<T> Window<'_, T> {
+    /// The element of partner `e` (an entry of [`Band::pairs`], flags allowed) of this
+    /// window's band, without a bounds check.
+    ///
+    /// # Safety
+    /// `e` must be a partner entry of the band this window was handed out with: the build
+    /// checks that every partner lies in [start, reach) of its band, the window's range.
+    #[inline(always)]
+    pub unsafe fn partner_unchecked(&mut self, e: u32) -> &mut T {
+        let i = (e & INDEX) as usize;
+        debug_assert!(i >= self.base && i - self.base < self.data.len());
+        // SAFETY: by the caller's contract, base ≤ i < base + len.
+        unsafe { self.data.get_unchecked_mut(i - self.base) }
+    }
+}
+
 impl<T> std::ops::Index<usize> for Window<'_, T> {
     type Output = T;
     #[inline(always)]
@@ -388,13 +404,15 @@ impl PairBands {
             band.offsets.push(band.partners.len() as u32);
             band.image_offsets.push(band.images.len() as u32);
         });
-        // A partner beyond the next band would break the disjointness of `sweep`.
+        // A partner beyond the next band would break the disjointness of `sweep`, and
+        // `Window::partner_unchecked` relies on every partner lying in its band's window.
         for band in &self.bands {
             assert!(
                 band.partners
                     .iter()
-                    .all(|&e| ((e & INDEX) as usize) < band.reach),
-                "pair list: a partner lies beyond the next band (bands are too thin)"
+                    .zip(&band.firsts)
+                    .all(|(&e, &a)| ((e & INDEX) as usize) < band.reach && (e & INDEX) > a),
+                "pair list: a partner lies outside its band's window (bands are too thin)"
             );
         }
         self.x0.clear();
