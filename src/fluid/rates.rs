@@ -227,6 +227,8 @@ pub fn compute_density_rates(
                 );
             }
             let partners = band.pairs().1;
+            // Cut to the pair count, so that the partner index's bounds check covers c's.
+            let c = &c[..partners.len()];
             for a in band.start..band.end {
                 let ma = mass[a];
                 let mut d = 0.0;
@@ -519,6 +521,10 @@ pub fn compute_rates(
                             isa, m, walls, x, y, sides, images, length, ix, iy,
                         );
                     }
+                    // Cut to the pair count, so that the partner index's bounds check
+                    // covers the buffer's too.
+                    let n = band.pairs().1.len();
+                    let (tx, ty) = (&tx[..n], &ty[..n]);
                     ctx.band::<COHESION>(
                         band,
                         w,
