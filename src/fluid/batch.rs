@@ -12,7 +12,11 @@
 //!
 //! The instruction set is chosen once at run time ([`Isa::detected`]): AVX-512, AVX2 or the
 //! x86-64 baseline (SSE2), and the portable code elsewhere. The binary is built for the
-//! baseline, so it runs on any x86-64 machine.
+//! baseline, so it runs on any x86-64 machine. The density pass (Eq. 9) and its mirror images
+//! run in batch form with every instruction set; the momentum pass (Eqs. 12–13) and its
+//! images only with AVX-512, whose gathers make its loop pay ([`Isa::batch_momentum`]; with
+//! AVX2 the compiler keeps that loop scalar, and the per-particle loop is faster). Measured
+//! choices and what did not help: docs/performance.md, "Fourth stage".
 
 use super::rates::{density_pair, pair_force, total, wall_y, SideFields};
 use super::FluidModel;
@@ -27,6 +31,7 @@ use std::sync::OnceLock;
 pub struct Isa(Level);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 enum Level {
     /// The target's baseline (SSE2 on x86-64), or any other architecture.
     Baseline,

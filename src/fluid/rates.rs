@@ -403,8 +403,9 @@ impl MomentumSweep<'_> {
     }
 
     /// One band of the momentum pass, the force of its k-th pair (a, b) on a given by
-    /// `pair(k, a, b)`: sums both halves of every pair and the images, adds the diagnostics
-    /// of the special pairs, and returns those.
+    /// `pair(k, a, b)` and of its k-th image (entry e, seen by a) by `image(k, a, e)` (from
+    /// the batch buffers, or computed here): sums both halves of every pair and the images in
+    /// a fixed order, adds the diagnostics of the special pairs, and returns those.
     #[inline(always)]
     fn band<const COHESION: bool>(
         &self,
