@@ -733,7 +733,7 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
                     tolerance,
                     &mut |t| {
                         step += 1;
-                        if step % 200 == 0 {
+                        if step.is_multiple_of(200) {
                             rep.update(&Progress {
                                 t,
                                 t_end,

@@ -102,7 +102,7 @@ fn pair_list_stays_complete_in_fast_flow() {
         let mut max_u = 0.0f64;
         for _ in 0..2000 {
             sim.step().unwrap();
-            if sim.steps() % 10 == 0 {
+            if sim.steps().is_multiple_of(10) {
                 assert_eq!(sim.pair_list_misses(), 0, "{walls}: step {}", sim.steps());
             }
             max_u = max_u.max(sim.sample().u_max);

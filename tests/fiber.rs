@@ -227,7 +227,7 @@ fn vibration_conserves_energy() {
     let mut worst: f64 = 0.0;
     while sim.time() < 2.2 {
         sim.step().unwrap();
-        if sim.steps() % 50 == 0 {
+        if sim.steps().is_multiple_of(50) {
             let (k, u) = sim.fibers().energy(&sim.particles);
             worst = worst.max(((k + u) / e0 - 1.0).abs());
         }

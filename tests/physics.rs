@@ -87,7 +87,7 @@ fn channel_at_rest_stays_at_rest() {
     let mut umax: f64 = 0.0;
     while sim.time() < 0.05 - 1e-12 {
         sim.step().unwrap();
-        if sim.steps() % 100 == 0 {
+        if sim.steps().is_multiple_of(100) {
             umax = umax.max(sim.sample().u_max);
         }
     }

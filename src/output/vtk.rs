@@ -73,7 +73,7 @@ pub fn read_vtp(path: &Path) -> Result<VtpData, String> {
                 return Err(bad(&format!("array {name}: no header")));
             }
             let n = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
-            if bytes.len() < 8 + n || n % 8 != 0 {
+            if bytes.len() < 8 + n || !n.is_multiple_of(8) {
                 return Err(bad(&format!("array {name}: truncated")));
             }
             let values = bytes[8..8 + n]
