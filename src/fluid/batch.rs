@@ -99,7 +99,7 @@ impl Isa {
 
 /// Per-particle fields a batch loop reads.
 #[derive(Clone, Copy)]
-pub struct Fields<'a> {
+pub(super) struct Fields<'a> {
     pub x: &'a [f64],
     pub y: &'a [f64],
     pub vx: &'a [f64],
@@ -170,7 +170,7 @@ unsafe fn density_avx512(
 }
 
 /// Eq. (9)'s pair factor of a band's pairs into `out` (resized to their number), with `isa`.
-pub fn density(
+pub(super) fn density(
     isa: Isa,
     m: &FluidModel,
     f: Fields,
@@ -365,7 +365,7 @@ unsafe fn density_images_avx512(
 /// Eq. (9) from the mirror images of a band ([`density_images_body`]) into `out` (resized to
 /// their number), with `isa`.
 #[allow(clippy::too_many_arguments)]
-pub fn density_images(
+pub(super) fn density_images(
     isa: Isa,
     m: &FluidModel,
     walls: &MirrorWalls,
