@@ -97,6 +97,38 @@ impl Isa {
     }
 }
 
+/// Defines `fn $name(isa, args…)`, which runs `$body(args…)` compiled for the instruction set
+/// `isa`: copies of the call built with AVX2 and with AVX-512 target features, into which the
+/// `#[inline(always)]` loop body is inlined and vectorised, and the plain call otherwise.
+macro_rules! for_isa {
+    (fn $name:ident $(<const $c:ident: bool>)? = $body:ident($($arg:ident: $ty:ty),* $(,)?)) => {
+        #[allow(clippy::too_many_arguments)]
+        fn $name$(<const $c: bool>)?(isa: Isa, $($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn avx2$(<const $c: bool>)?($($arg: $ty),*) {
+                $body$(::<$c>)?($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn avx512$(<const $c: bool>)?($($arg: $ty),*) {
+                $body$(::<$c>)?($($arg),*)
+            }
+            match isa.0 {
+                // SAFETY: an `Isa` names an instruction set `Isa::available` detected on
+                // this CPU.
+                #[cfg(target_arch = "x86_64")]
+                Level::Avx2 => unsafe { avx2$(::<$c>)?($($arg),*) },
+                #[cfg(target_arch = "x86_64")]
+                Level::Avx512 => unsafe { avx512$(::<$c>)?($($arg),*) },
+                _ => $body$(::<$c>)?($($arg),*),
+            }
+        }
+    };
+}
+
 /// Per-particle fields a batch loop reads.
 #[derive(Clone, Copy)]
 pub(super) struct Fields<'a> {
@@ -141,34 +173,6 @@ fn density_body(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn density_avx2(
-    m: &FluidModel,
-    f: Fields,
-    firsts: &[u32],
-    partners: &[u32],
-    length: f64,
-    half_dt: f64,
-    out: &mut [f64],
-) {
-    density_body(m, f, firsts, partners, length, half_dt, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
-unsafe fn density_avx512(
-    m: &FluidModel,
-    f: Fields,
-    firsts: &[u32],
-    partners: &[u32],
-    length: f64,
-    half_dt: f64,
-    out: &mut [f64],
-) {
-    density_body(m, f, firsts, partners, length, half_dt, out)
-}
-
 /// Eq. (9)'s pair factor of a band's pairs into `out` (resized to their number), with `isa`.
 pub(super) fn density(
     isa: Isa,
@@ -182,15 +186,18 @@ pub(super) fn density(
     let (firsts, partners) = pairs;
     assert_eq!(firsts.len(), partners.len());
     out.resize(firsts.len(), 0.0);
-    match isa.0 {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: an `Isa` names an instruction set `Isa::available` detected on this CPU.
-        Level::Avx2 => unsafe { density_avx2(m, f, firsts, partners, length, half_dt, out) },
-        #[cfg(target_arch = "x86_64")]
-        Level::Avx512 => unsafe { density_avx512(m, f, firsts, partners, length, half_dt, out) },
-        _ => density_body(m, f, firsts, partners, length, half_dt, out),
-    }
+    density_isa(isa, m, f, firsts, partners, length, half_dt, out)
 }
+
+for_isa!(fn density_isa = density_body(
+    m: &FluidModel,
+    f: Fields,
+    firsts: &[u32],
+    partners: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+));
 
 /// Eqs. (12)–(13): the total force on the first particle of every pair, (`tx`, `ty`) [N per m
 /// of depth] ([`total`] of [`pair_force`]), zero for a listed pair beyond the support (which
@@ -244,29 +251,6 @@ fn momentum_pair<const COHESION: bool>(
     (if inside { fx } else { 0.0 }, if inside { fy } else { 0.0 })
 }
 
-macro_rules! momentum_isa {
-    ($name:ident, $features:literal) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = $features)]
-        #[allow(clippy::too_many_arguments)]
-        unsafe fn $name<const COHESION: bool>(
-            m: &FluidModel,
-            x: &[f64],
-            y: &[f64],
-            s: SideFields,
-            firsts: &[u32],
-            partners: &[u32],
-            length: f64,
-            tx: &mut [f64],
-            ty: &mut [f64],
-        ) {
-            momentum_body::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty)
-        }
-    };
-}
-momentum_isa!(momentum_avx2, "avx2");
-momentum_isa!(momentum_avx512, "avx512f,avx512vl,avx512dq,avx2");
-
 /// The force on the first particle of each of a band's pairs into (`tx`, `ty`) (resized to
 /// their number), with `isa`; see [`momentum_body`].
 #[allow(clippy::too_many_arguments)]
@@ -285,19 +269,20 @@ pub(super) fn momentum<const COHESION: bool>(
     assert_eq!(firsts.len(), partners.len());
     tx.resize(firsts.len(), 0.0);
     ty.resize(firsts.len(), 0.0);
-    match isa.0 {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as in `density`.
-        Level::Avx2 => unsafe {
-            momentum_avx2::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty)
-        },
-        #[cfg(target_arch = "x86_64")]
-        Level::Avx512 => unsafe {
-            momentum_avx512::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty)
-        },
-        _ => momentum_body::<COHESION>(m, x, y, s, firsts, partners, length, tx, ty),
-    }
+    momentum_isa::<COHESION>(isa, m, x, y, s, firsts, partners, length, tx, ty)
 }
+
+for_isa!(fn momentum_isa<const COHESION: bool> = momentum_body(
+    m: &FluidModel,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    firsts: &[u32],
+    partners: &[u32],
+    length: f64,
+    tx: &mut [f64],
+    ty: &mut [f64],
+));
 
 /// Eq. (9) on a from the mirror image (entry `images[k]`) of fluid particle b that the k-th
 /// image pair's a sees: m_b times [`density_pair`] with the reflected velocity (u_x, −u_y).
@@ -330,38 +315,6 @@ fn density_images_body(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn density_images_avx2(
-    m: &FluidModel,
-    walls: &MirrorWalls,
-    f: Fields,
-    firsts: &[u32],
-    images: &[u32],
-    length: f64,
-    half_dt: f64,
-    out: &mut [f64],
-) {
-    density_images_body(m, walls, f, firsts, images, length, half_dt, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn density_images_avx512(
-    m: &FluidModel,
-    walls: &MirrorWalls,
-    f: Fields,
-    firsts: &[u32],
-    images: &[u32],
-    length: f64,
-    half_dt: f64,
-    out: &mut [f64],
-) {
-    density_images_body(m, walls, f, firsts, images, length, half_dt, out)
-}
-
 /// Eq. (9) from the mirror images of a band ([`density_images_body`]) into `out` (resized to
 /// their number), with `isa`.
 #[allow(clippy::too_many_arguments)]
@@ -378,19 +331,19 @@ pub(super) fn density_images(
     let (firsts, images) = images;
     assert_eq!(firsts.len(), images.len());
     out.resize(firsts.len(), 0.0);
-    match isa.0 {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as in `density`.
-        Level::Avx2 => unsafe {
-            density_images_avx2(m, walls, f, firsts, images, length, half_dt, out)
-        },
-        #[cfg(target_arch = "x86_64")]
-        Level::Avx512 => unsafe {
-            density_images_avx512(m, walls, f, firsts, images, length, half_dt, out)
-        },
-        _ => density_images_body(m, walls, f, firsts, images, length, half_dt, out),
-    }
+    density_images_isa(isa, m, walls, f, firsts, images, length, half_dt, out)
 }
+
+for_isa!(fn density_images_isa = density_images_body(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    f: Fields,
+    firsts: &[u32],
+    images: &[u32],
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+));
 
 /// The force on a [N per m of depth] ([`total`] of [`pair_force`]) due to the mirror image
 /// `e` (an image-list entry: index | [`crate::neighbors::pairs::IMAGE_TOP`]) of a fluid
@@ -453,25 +406,7 @@ fn momentum_images_body<const COHESION: bool>(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn momentum_images_avx512<const COHESION: bool>(
-    m: &FluidModel,
-    walls: &MirrorWalls,
-    x: &[f64],
-    y: &[f64],
-    s: SideFields,
-    images: (&[u32], &[u32]),
-    length: f64,
-    tx: &mut [f64],
-    ty: &mut [f64],
-) {
-    momentum_images_body::<COHESION>(m, walls, x, y, s, images, length, tx, ty)
-}
-
-/// The image forces of a band into (`tx`, `ty`) (resized to their number), with `isa` (the
-/// batch form of the momentum pass runs with AVX-512 only, [`Isa::batch_momentum`]).
+/// The image forces of a band into (`tx`, `ty`) (resized to their number), with `isa`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn momentum_images<const COHESION: bool>(
     isa: Isa,
@@ -488,12 +423,17 @@ pub(super) fn momentum_images<const COHESION: bool>(
     assert_eq!(images.0.len(), images.1.len());
     tx.resize(images.0.len(), 0.0);
     ty.resize(images.0.len(), 0.0);
-    match isa.0 {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as in `density`.
-        Level::Avx512 => unsafe {
-            momentum_images_avx512::<COHESION>(m, walls, x, y, s, images, length, tx, ty)
-        },
-        _ => momentum_images_body::<COHESION>(m, walls, x, y, s, images, length, tx, ty),
-    }
+    momentum_images_isa::<COHESION>(isa, m, walls, x, y, s, images, length, tx, ty)
 }
+
+for_isa!(fn momentum_images_isa<const COHESION: bool> = momentum_images_body(
+    m: &FluidModel,
+    walls: &MirrorWalls,
+    x: &[f64],
+    y: &[f64],
+    s: SideFields,
+    images: (&[u32], &[u32]),
+    length: f64,
+    tx: &mut [f64],
+    ty: &mut [f64],
+));
