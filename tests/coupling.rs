@@ -76,6 +76,24 @@ fn rigid_fiber_momentum_balance() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A 2 cm fiber in a 0.1 m × 0.04 m channel at dx = 4 mm driven by g_x = 200 m/s² (several
+/// metres per second within 0.03 s), with wall model `walls` and the settings `extra`.
+fn fast_flow_case(walls: &str, extra: &[&str]) -> Case {
+    let walls = format!("walls.model={walls}");
+    let mut set = vec![
+        "domain.dx=4e-3",
+        "domain.length=0.1",
+        "domain.height=0.04",
+        "fiber.0.center=[0.052, 0.02]",
+        "fiber.0.length=0.02",
+        "body_force.g_x=200",
+        "time.t_end=0.03",
+        walls.as_str(),
+    ];
+    set.extend_from_slice(extra);
+    builtin("paper-flex-3.3", &set)
+}
+
 /// The pair list stays complete while the fluid streams past a flapping fiber and along the
 /// walls at several metres per second (the rebuild criterion of `neighbors::pairs::Moved`):
 /// after every step, every pair within the support (real pairs, wall particles and mirror
@@ -84,20 +102,7 @@ fn rigid_fiber_momentum_balance() {
 #[test]
 fn pair_list_stays_complete_in_fast_flow() {
     for walls in ["mirror", "particles"] {
-        let case = builtin(
-            "paper-flex-3.3",
-            &[
-                "domain.dx=4e-3",
-                "domain.length=0.1",
-                "domain.height=0.04",
-                "fiber.0.center=[0.052, 0.02]",
-                "fiber.0.length=0.02",
-                "body_force.g_x=200",
-                "time.t_end=0.03",
-                "porous.enabled=false",
-                &format!("walls.model={walls}"),
-            ],
-        );
+        let case = fast_flow_case(walls, &["porous.enabled=false"]);
         let mut sim = fibersph::sim::Simulation::new(&case);
         let mut max_u = 0.0f64;
         for _ in 0..2000 {
@@ -124,19 +129,7 @@ fn pair_list_stays_complete_in_fast_flow() {
 fn pair_loops_do_not_depend_on_the_instruction_set() {
     use fibersph::fluid::batch::Isa;
     for walls in ["mirror", "particles"] {
-        let case = builtin(
-            "paper-flex-3.3",
-            &[
-                "domain.dx=4e-3",
-                "domain.length=0.1",
-                "domain.height=0.04",
-                "fiber.0.center=[0.052, 0.02]",
-                "fiber.0.length=0.02",
-                "body_force.g_x=200",
-                "time.t_end=0.03",
-                &format!("walls.model={walls}"),
-            ],
-        );
+        let case = fast_flow_case(walls, &[]);
         let mut states = Vec::new();
         for isa in Isa::available() {
             let mut sim = fibersph::sim::Simulation::new(&case);
