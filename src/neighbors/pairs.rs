@@ -54,8 +54,7 @@ impl Band {
     /// The partners b > a of particle `a` (entries: index | [`SPECIAL`]).
     #[inline(always)]
     pub fn partners(&self, a: usize) -> &[u32] {
-        let k = a - self.start;
-        &self.partners[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+        &self.partners[self.pair_range(a)]
     }
 
     /// Where the partners of particle `a` lie among the band's pairs (indices into
@@ -92,8 +91,7 @@ impl Band {
     /// [`IMAGE_TOP`]).
     #[inline(always)]
     pub fn images(&self, a: usize) -> &[u32] {
-        let k = a - self.start;
-        &self.images[self.image_offsets[k] as usize..self.image_offsets[k + 1] as usize]
+        &self.images[self.image_range(a)]
     }
 }
 
