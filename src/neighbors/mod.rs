@@ -16,11 +16,11 @@
 pub mod pairs;
 
 /// A candidate range of particle indices whose x must be shifted by `shift` [m].
-#[derive(Debug, Clone, Copy)]
-struct Span {
-    start: u32,
-    end: u32,
-    shift: f64,
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Span {
+    pub(crate) start: u32,
+    pub(crate) end: u32,
+    pub(crate) shift: f64,
 }
 
 /// Error from [`CellGrid::sort`]: a particle outside the searchable band in y.
@@ -198,6 +198,19 @@ impl CellGrid {
         k
     }
 
+    /// The candidate ranges of the later neighbors b > a of particle `a` (every index in them
+    /// is > a; a range may be empty), in the order [`CellGrid::for_each_later_neighbor`]
+    /// visits them; returns how many.
+    #[inline(always)]
+    pub(crate) fn later_spans(&self, a: usize, spans: &mut [Span; 18]) -> usize {
+        let ns = self.spans(self.cell_of[a], true, spans);
+        for s in &mut spans[..ns] {
+            s.start = s.start.max(a as u32 + 1);
+            s.end = s.end.max(s.start);
+        }
+        ns
+    }
+
     /// Calls `f(b, dx, dy, r2)` for every particle b ≠ a within the support of particle a,
     /// with (dx, dy) = r_a − r_b as minimum image and r2 = dx² + dy² > 0. The order of b is
     /// fixed by the storage order (deterministic).
@@ -209,24 +222,23 @@ impl CellGrid {
         y: &[f64],
         f: impl FnMut(usize, f64, f64, f64),
     ) {
-        self.scan(self.cell_of[a], false, x[a], y[a], x, y, f);
+        self.scan(self.cell_of[a], x[a], y[a], x, y, f);
     }
 
     /// As [`CellGrid::for_each_neighbor`], but only for b > a (each pair once, from its
-    /// first particle): rows below a's hold only smaller indices and are not scanned.
+    /// first particle): rows below a's hold only smaller indices and are not scanned, and
+    /// the ranges start after a ([`CellGrid::later_spans`]).
     #[inline(always)]
     pub fn for_each_later_neighbor(
         &self,
         a: usize,
         x: &[f64],
         y: &[f64],
-        mut f: impl FnMut(usize, f64, f64, f64),
+        f: impl FnMut(usize, f64, f64, f64),
     ) {
-        self.scan(self.cell_of[a], true, x[a], y[a], x, y, |b, dx, dy, r2| {
-            if b > a {
-                f(b, dx, dy, r2)
-            }
-        });
+        let mut spans = [Span::default(); 18];
+        let ns = self.later_spans(a, &mut spans);
+        self.scan_spans(&spans[..ns], x[a], y[a], x, y, f);
     }
 
     /// Calls `f(b, dx, dy, r2)` for every particle b within the support of the point
@@ -242,7 +254,7 @@ impl CellGrid {
         f: impl FnMut(usize, f64, f64, f64),
     ) {
         if let Some(cell) = self.cell_index(xq, yq) {
-            self.scan(cell, false, xq, yq, x, y, f);
+            self.scan(cell, xq, yq, x, y, f);
         }
     }
 
@@ -251,20 +263,28 @@ impl CellGrid {
     fn scan(
         &self,
         cell: u32,
-        forward: bool,
+        xa: f64,
+        ya: f64,
+        x: &[f64],
+        y: &[f64],
+        f: impl FnMut(usize, f64, f64, f64),
+    ) {
+        let mut spans = [Span::default(); 18];
+        let ns = self.spans(cell, false, &mut spans);
+        self.scan_spans(&spans[..ns], xa, ya, x, y, f);
+    }
+
+    #[inline(always)]
+    fn scan_spans(
+        &self,
+        spans: &[Span],
         xa: f64,
         ya: f64,
         x: &[f64],
         y: &[f64],
         mut f: impl FnMut(usize, f64, f64, f64),
     ) {
-        let mut spans = [Span {
-            start: 0,
-            end: 0,
-            shift: 0.0,
-        }; 18];
-        let ns = self.spans(cell, forward, &mut spans);
-        for s in &spans[..ns] {
+        for s in spans {
             let (start, end) = (s.start as usize, s.end as usize);
             let xs = &x[start..end];
             let ys = &y[start..end];

@@ -19,7 +19,7 @@
 //! Mirror images (walls at y = 0 and y = H, [`crate::boundary::walls`]) act on the particle
 //! that sees them only; they are listed per particle in a second list with a flag for the wall.
 
-use super::{min_image, CellGrid};
+use super::{min_image, CellGrid, Span};
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
@@ -354,30 +354,49 @@ impl PairBands {
         debug_assert_eq!(self.bands.last().map_or(0, |b| b.end), n);
         let cutoff = self.cutoff;
         let kind = &p.kind;
+        let support2 = grid.support2();
         self.bands.par_iter_mut().for_each(|band| {
+            let mut spans = [Span::default(); 18];
             band.offsets.clear();
             band.partners.clear();
             band.firsts.clear();
             band.image_offsets.clear();
             band.images.clear();
             band.image_firsts.clear();
+            // Entries listed so far; `partners` may run ahead of it with candidates not kept.
+            let mut len = 0;
             for a in band.start..band.end {
-                band.offsets.push(band.partners.len() as u32);
+                band.offsets.push(len as u32);
                 band.image_offsets.push(band.images.len() as u32);
                 let wall_a = kind[a] == Kind::Wall;
                 let fluid_a = kind[a] == Kind::Fluid;
-                let partners = &mut band.partners;
-                grid.for_each_later_neighbor(a, x, y, |b, _, _, _| {
-                    if wall_a && kind[b] == Kind::Wall {
-                        return;
+                // The later neighbors of a (as `CellGrid::for_each_later_neighbor`, in its
+                // order), written branch-free: every candidate is stored and the length
+                // advances only for those kept (about one in four, unpredictably).
+                let ns = grid.later_spans(a, &mut spans);
+                let candidates: usize =
+                    spans[..ns].iter().map(|s| (s.end - s.start) as usize).sum();
+                if band.partners.len() < len + candidates {
+                    band.partners.resize(len + candidates, 0);
+                }
+                let slots = &mut band.partners[..];
+                let (xa, ya) = (x[a], y[a]);
+                for s in &spans[..ns] {
+                    let (start, end) = (s.start as usize, s.end as usize);
+                    for (b, (&xb, &yb)) in
+                        (start..end).zip(x[start..end].iter().zip(&y[start..end]))
+                    {
+                        let dx = xa - (xb + s.shift);
+                        let dy = ya - yb;
+                        let r2 = dx * dx + dy * dy;
+                        let kb = kind[b];
+                        let keep = (r2 < support2) & (r2 > 0.0) & !(wall_a & (kb == Kind::Wall));
+                        let special = !(fluid_a & (kb == Kind::Fluid));
+                        slots[len] = b as u32 | if special { SPECIAL } else { 0 };
+                        len += keep as usize;
                     }
-                    let special = !(fluid_a && kind[b] == Kind::Fluid);
-                    partners.push(b as u32 | if special { SPECIAL } else { 0 });
-                });
-                band.firsts.resize(partners.len(), a as u32);
-                debug_assert!(partners
-                    .iter()
-                    .all(|&e| ((e & INDEX) as usize) < band.reach));
+                }
+                band.firsts.resize(len, a as u32);
                 let Some(w) = walls else { continue };
                 if wall_a {
                     continue;
@@ -399,7 +418,8 @@ impl PairBands {
                 }
                 band.image_firsts.resize(band.images.len(), a as u32);
             }
-            band.offsets.push(band.partners.len() as u32);
+            band.partners.truncate(len);
+            band.offsets.push(len as u32);
             band.image_offsets.push(band.images.len() as u32);
         });
         // A partner beyond the next band would break the disjointness of `sweep`, and
