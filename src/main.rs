@@ -176,6 +176,19 @@ enum ValidateCase {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Finished (or stopped) runs against a reference run, as the time-step study compares
+    /// them: u_mean at every multiple of the window, the drag averaged over the window before
+    /// it, and the distance of the first fiber end over the fiber length.
+    Compare {
+        /// The reference run directory (its case.toml gives the fiber length).
+        reference: PathBuf,
+        /// The run directories compared with it.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Window of the drag means and spacing of the marks [s].
+        #[arg(long, default_value_t = 0.1)]
+        window: f64,
+    },
 }
 
 /// The progress bar, when one is shown, so that log lines print above it.
@@ -785,7 +798,97 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             tolerance,
             threads,
         } => cmd_validate_timestep(&case, set, dt, &out, window, tolerance, threads),
+        ValidateCase::Compare {
+            reference,
+            runs,
+            window,
+        } => cmd_validate_compare(&reference, &runs, window),
     }
+}
+
+/// The column heads of [`print_differences`].
+fn print_differences_header() {
+    println!(
+        "{:>10} {:>7} {:>10} {:>9} {:>11} {:>9} {:>10}",
+        "variant", "t [s]", "u [m/s]", "du", "drag [N/m]", "ddrag", "end / L"
+    );
+}
+
+/// One line per mark: the variant's u_mean and mean drag, their differences from the
+/// reference, and the fiber end's distance over L.
+fn print_differences(d: &[fibersph::validate::timestep::Difference]) {
+    for x in d {
+        println!(
+            "{:>10} {:>7.3} {:>10.5} {:>+8.2}% {:>11.4} {:>+8.2}% {:>10.4}",
+            x.variant,
+            x.t,
+            x.u,
+            100.0 * x.du(),
+            x.drag,
+            100.0 * x.ddrag(),
+            x.end_shift
+        );
+    }
+}
+
+/// The largest differences of each variant from the reference `what`.
+fn print_largest(what: &str, window: f64, summary: &[(String, (f64, f64, f64))]) {
+    println!("largest differences from {what} (u_mean, drag over {window} s, fiber end / L):");
+    for (name, (du, dd, de)) in summary {
+        println!(
+            "  {name:>10}: {:.2} %, {:.2} %, {:.4}",
+            100.0 * du,
+            100.0 * dd,
+            de
+        );
+    }
+}
+
+/// `fibersph validate compare`: runs against a reference run (see
+/// [`fibersph::validate::timestep::compare`]).
+fn cmd_validate_compare(reference: &Path, runs: &[PathBuf], window: f64) -> Result<i32> {
+    use fibersph::analysis::Table;
+    use fibersph::validate::timestep::{compare, worst};
+    if !(window > 0.0 && window.is_finite()) {
+        anyhow::bail!("--window must be a positive time in s, got {window}");
+    }
+    let case = load(&reference.join("case.toml").to_string_lossy(), &[])?.case;
+    let Some(fiber) = case.fiber.first() else {
+        anyhow::bail!(
+            "{}: the comparison needs a case with a fiber (it compares the fiber's end)",
+            reference.join("case.toml").display()
+        );
+    };
+    let reference_table = Table::read(&reference.join("series.csv"))?;
+    let t_last = reference_table.col("t")?.last().copied().unwrap_or(0.0);
+    let marks: Vec<f64> = (1..)
+        .map(|k| k as f64 * window)
+        .take_while(|t| *t <= t_last + 0.5 * window)
+        .collect();
+    println!(
+        "runs against {} (fiber length {} m, marks every {window} s)",
+        reference.display(),
+        fiber.length
+    );
+    print_differences_header();
+    let mut summary = Vec::new();
+    for run in runs {
+        let name = run
+            .file_name()
+            .map_or_else(|| run.display().to_string(), |n| n.to_string_lossy().into());
+        let d = compare(
+            &name,
+            &reference_table,
+            &Table::read(&run.join("series.csv"))?,
+            &marks,
+            window,
+            fiber.length,
+        )?;
+        print_differences(&d);
+        summary.push((name, worst(&d)));
+    }
+    print_largest(&reference.display().to_string(), window, &summary);
+    Ok(0)
 }
 
 /// `fibersph validate timestep` (see [`fibersph::validate::timestep`]).
@@ -864,10 +967,7 @@ fn cmd_validate_timestep(
         "time-step study of {spec} (dx = {} m, to t = {t_end} s): each run against dt = auto",
         reference.domain.dx
     );
-    println!(
-        "{:>10} {:>7} {:>10} {:>9} {:>11} {:>9} {:>10}",
-        "variant", "t [s]", "u [m/s]", "du", "drag [N/m]", "ddrag", "end / L"
-    );
+    print_differences_header();
     let mut all = Vec::new();
     let mut summary = Vec::new();
     for (name, _) in &variants[1..] {
@@ -879,30 +979,11 @@ fn cmd_validate_timestep(
             window,
             fiber_length,
         )?;
-        for x in &d {
-            println!(
-                "{:>10} {:>7.3} {:>10.5} {:>+8.2}% {:>11.4} {:>+8.2}% {:>10.4}",
-                name,
-                x.t,
-                x.u,
-                100.0 * x.du(),
-                x.drag,
-                100.0 * x.ddrag(),
-                x.end_shift
-            );
-        }
+        print_differences(&d);
         summary.push((name.to_string(), worst(&d)));
         all.extend(d);
     }
-    println!("largest differences from dt = auto (u_mean, drag over {window} s, fiber end / L):");
-    for (name, (du, dd, de)) in &summary {
-        println!(
-            "  {name:>10}: {:.2} %, {:.2} %, {:.4}",
-            100.0 * du,
-            100.0 * dd,
-            de
-        );
-    }
+    print_largest("dt = auto", window, &summary);
     let fixed = summary.iter().find(|s| s.0 == "dt-fixed").map(|s| s.1);
     let scatter = summary.iter().find(|s| s.0 == "scatter").map(|s| s.1);
     let ok = fixed.is_some_and(|(du, dd, _)| du < tolerance && dd < tolerance);

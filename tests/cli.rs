@@ -268,5 +268,43 @@ fn validate_timestep_small() {
         .unwrap();
     assert_eq!(changed.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&changed.stderr).contains("holds a run of another case"));
+    // `validate compare` gives the study's numbers for the same runs, and zero for a run
+    // against itself.
+    let run = |v: &str| dir.join(v).to_str().unwrap().to_string();
+    let cmp = bin()
+        .args([
+            "validate",
+            "compare",
+            &run("auto"),
+            &run("auto"),
+            &run("cfl-half"),
+        ])
+        .args(["--window", "0.002"])
+        .output()
+        .unwrap();
+    let cmp_text = String::from_utf8_lossy(&cmp.stdout);
+    assert_eq!(cmp.status.code(), Some(0), "{cmp_text}");
+    let largest = |t: &str, v: &str| {
+        t.lines()
+            .find(|l| l.trim_start().starts_with(&format!("{v}:")))
+            .map(str::to_string)
+    };
+    assert!(largest(&text, "cfl-half").is_some(), "{text}");
+    assert_eq!(largest(&cmp_text, "cfl-half"), largest(&text, "cfl-half"));
+    assert_eq!(
+        largest(&cmp_text, "auto").as_deref().map(str::trim),
+        Some("auto: 0.00 %, 0.00 %, 0.0000"),
+        "{cmp_text}"
+    );
+    let missing = bin()
+        .args(["validate", "compare", &run("nothing"), &run("auto")])
+        .output()
+        .unwrap();
+    assert_ne!(missing.status.code(), Some(0));
+    assert!(
+        String::from_utf8_lossy(&missing.stderr).contains("case.toml"),
+        "{}",
+        String::from_utf8_lossy(&missing.stderr)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -77,6 +77,27 @@ impl Cohesion {
     }
 }
 
+/// [`Cohesion::accel_coef`] in single precision (feature `f32-pairs`, the precision study).
+#[cfg(feature = "f32-pairs")]
+impl Cohesion {
+    #[inline(always)]
+    pub fn accel_coef_f32(&self, mass_sum: f32, r: f32, inv_r: f32) -> f32 {
+        let t = r * self.half_pi_over_range as f32;
+        let u = t * t;
+        let u2 = u * u;
+        let k = COS_POLY.map(|c| c as f32);
+        let lo = (k[0] + k[1] * u) + u2 * (k[2] + k[3] * u);
+        let hi = (k[4] + k[5] * u) + u2 * (k[6] + k[7] * u);
+        let c = lo + (u2 * u2) * hi;
+        let shape = if r <= self.range as f32 {
+            c * (4.0 * c * c - 3.0)
+        } else {
+            0.0
+        };
+        self.strength as f32 * 0.5 * mass_sum * shape * inv_r
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

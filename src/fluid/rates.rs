@@ -12,6 +12,7 @@
 //! walls.
 
 use super::batch::{self, Fields};
+#[cfg_attr(feature = "f32-pairs", allow(unused_imports))]
 use super::{continuity, momentum, FluidModel};
 use crate::boundary::walls::MirrorWalls;
 use crate::neighbors::min_image;
@@ -144,15 +145,72 @@ pub(super) fn density_pair(
     dy: f64,
     half_dt: f64,
 ) -> f64 {
-    let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
-    // The floor keeps coincident particles (dW/dr = 0 at r = 0) finite.
-    let r = (hx * hx + hy * hy).max(1e-300).sqrt();
-    let f = m.kernel.dw_dr(r) / r;
-    continuity::density_rate(1.0, dux, duy, hx, hy, f)
+    #[cfg(feature = "f32-pairs")]
+    {
+        let (dux, duy) = (dux as f32, duy as f32);
+        let (dx, dy, half_dt) = (dx as f32, dy as f32, half_dt as f32);
+        let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
+        let r = (hx * hx + hy * hy).max(1e-30).sqrt();
+        let f = m.kernel.dw_dr_f32(r) / r;
+        ((dux * hx + duy * hy) * f) as f64
+    }
+    #[cfg(not(feature = "f32-pairs"))]
+    {
+        let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
+        // The floor keeps coincident particles (dW/dr = 0 at r = 0) finite.
+        let r = (hx * hx + hy * hy).max(1e-300).sqrt();
+        let f = m.kernel.dw_dr(r) / r;
+        continuity::density_rate(1.0, dux, duy, hx, hy, f)
+    }
 }
 
 /// The force on a due to b [N per m of depth] split by term: (pressure, viscous,
 /// interparticle); b feels the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|².
+///
+/// With the feature `f32-pairs` (the precision study of docs/performance.md) the pair's
+/// inputs — the relative position and viscous velocity (differences taken in f64) and each
+/// side's fields — are rounded to f32 and the arithmetic runs in f32; the sums stay f64.
+#[cfg(feature = "f32-pairs")]
+#[inline(always)]
+pub(super) fn pair_force<const COHESION: bool>(
+    m: &FluidModel,
+    a: &Side,
+    b: &Side,
+    dx: f64,
+    dy: f64,
+    r2: f64,
+) -> [[f64; 2]; 3] {
+    let (dxf, dyf, r2f) = (dx as f32, dy as f32, r2 as f32);
+    let r = r2f.sqrt();
+    let reg = r2f + m.eta2 as f32;
+    let inv = 1.0 / (r * reg);
+    let inv_r = reg * inv;
+    let f = m.kernel.dw_dr_f32(r) * inv_r;
+    let mm = a.mass as f32 * b.mass as f32;
+    let pc = -mm * (a.p_over_rho2 as f32 + b.p_over_rho2 as f32) * f;
+    let vc = mm * (2.0 * m.mu) as f32 * f * r2f * (a.inv_rho as f32 * b.inv_rho as f32) * (r * inv);
+    let (dvx, dvy) = (
+        (a.visc_vx - b.visc_vx) as f32,
+        (a.visc_vy - b.visc_vy) as f32,
+    );
+    let mut cohesion = [0.0; 2];
+    if COHESION {
+        if let Some(c) = &m.cohesion {
+            let cc = c.accel_coef_f32(a.mass as f32 + b.mass as f32, r, inv_r)
+                * (a.cohesion as f32 * b.cohesion as f32);
+            cohesion = [(cc * dxf) as f64, (cc * dyf) as f64];
+        }
+    }
+    [
+        [(pc * dxf) as f64, (pc * dyf) as f64],
+        [(vc * dvx) as f64, (vc * dvy) as f64],
+        cohesion,
+    ]
+}
+
+/// The force on a due to b [N per m of depth] split by term: (pressure, viscous,
+/// interparticle); b feels the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|².
+#[cfg(not(feature = "f32-pairs"))]
 #[inline(always)]
 pub(super) fn pair_force<const COHESION: bool>(
     m: &FluidModel,
