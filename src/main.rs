@@ -119,6 +119,10 @@ enum Command {
         /// Only (re)write the figures and the table from the runs already there.
         #[arg(long)]
         figures_only: bool,
+        /// Overrides for every case, after the study's own (e.g. `--set time.cfl=0.4`: fewer
+        /// steps, see docs/performance.md). Finished cases are kept as they are.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -615,13 +619,15 @@ fn cmd_paper(
     out: Option<PathBuf>,
     t_end: Option<f64>,
     figures_only: bool,
+    extra: Vec<String>,
     threads: Option<usize>,
 ) -> Result<i32> {
     use fibersph::paper;
     let out = out
         .unwrap_or_else(|| PathBuf::from("runs").join(if quick { "paper-quick" } else { "paper" }));
     let threads = set_threads(threads)?;
-    let set = paper::overrides(quick, t_end);
+    let mut set = paper::overrides(quick, t_end);
+    set.extend(extra);
     if !figures_only {
         let interrupt = interrupt_flag();
         for name in paper::CASES {
@@ -1043,8 +1049,9 @@ fn main() {
             out,
             t_end,
             figures_only,
+            set,
             threads,
-        } => cmd_paper(quick, out, t_end, figures_only, threads),
+        } => cmd_paper(quick, out, t_end, figures_only, set, threads),
         Command::Analyze {
             dir,
             smoothing_length,

@@ -128,14 +128,23 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `fibersph paper --quick` on a very short end time: every case runs, the figure set and the
-/// comparison table are written, and a second call keeps the finished cases.
+/// `fibersph paper --quick` on a very short end time: every case runs (with an override for
+/// all of them), the figure set and the comparison table are written, and a second call keeps
+/// the finished cases.
 #[test]
 fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
     let dir = tmpdir("paper");
     let run = || {
         Command::new(env!("CARGO_BIN_EXE_fibersph"))
-            .args(["paper", "--quick", "--t-end", "0.004", "--out"])
+            .args([
+                "paper",
+                "--quick",
+                "--t-end",
+                "0.004",
+                "--set",
+                "time.cfl=0.4",
+            ])
+            .arg("--out")
             .arg(&dir)
             .output()
             .unwrap()
@@ -150,6 +159,7 @@ fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
         assert!(dir.join(case).join("series.csv").is_file(), "{case}");
         let s = std::fs::read_to_string(dir.join(case).join("case.toml")).unwrap();
         assert!(s.contains("dx = 0.002"), "quick resolution in {case}");
+        assert!(s.contains("cfl = 0.4"), "--set in {case}");
     }
     for fig in [
         "fig02_u_mean",

@@ -170,7 +170,6 @@ pub(super) fn density_pair(
 /// With the feature `f32-pairs` (the precision study of docs/performance.md) the pair's
 /// inputs — the relative position and viscous velocity (differences taken in f64) and each
 /// side's fields — are rounded to f32 and the arithmetic runs in f32; the sums stay f64.
-#[cfg(feature = "f32-pairs")]
 #[inline(always)]
 pub(super) fn pair_force<const COHESION: bool>(
     m: &FluidModel,
@@ -180,67 +179,60 @@ pub(super) fn pair_force<const COHESION: bool>(
     dy: f64,
     r2: f64,
 ) -> [[f64; 2]; 3] {
-    let (dxf, dyf, r2f) = (dx as f32, dy as f32, r2 as f32);
-    let r = r2f.sqrt();
-    let reg = r2f + m.eta2 as f32;
-    let inv = 1.0 / (r * reg);
-    let inv_r = reg * inv;
-    let f = m.kernel.dw_dr_f32(r) * inv_r;
-    let mm = a.mass as f32 * b.mass as f32;
-    let pc = -mm * (a.p_over_rho2 as f32 + b.p_over_rho2 as f32) * f;
-    let vc = mm * (2.0 * m.mu) as f32 * f * r2f * (a.inv_rho as f32 * b.inv_rho as f32) * (r * inv);
-    let (dvx, dvy) = (
-        (a.visc_vx - b.visc_vx) as f32,
-        (a.visc_vy - b.visc_vy) as f32,
-    );
-    let mut cohesion = [0.0; 2];
-    if COHESION {
-        if let Some(c) = &m.cohesion {
-            let cc = c.accel_coef_f32(a.mass as f32 + b.mass as f32, r, inv_r)
-                * (a.cohesion as f32 * b.cohesion as f32);
-            cohesion = [(cc * dxf) as f64, (cc * dyf) as f64];
+    #[cfg(feature = "f32-pairs")]
+    {
+        let (dxf, dyf, r2f) = (dx as f32, dy as f32, r2 as f32);
+        let r = r2f.sqrt();
+        let reg = r2f + m.eta2 as f32;
+        let inv = 1.0 / (r * reg);
+        let inv_r = reg * inv;
+        let f = m.kernel.dw_dr_f32(r) * inv_r;
+        let mm = a.mass as f32 * b.mass as f32;
+        let pc = -mm * (a.p_over_rho2 as f32 + b.p_over_rho2 as f32) * f;
+        let vc =
+            mm * (2.0 * m.mu) as f32 * f * r2f * (a.inv_rho as f32 * b.inv_rho as f32) * (r * inv);
+        let (dvx, dvy) = (
+            (a.visc_vx - b.visc_vx) as f32,
+            (a.visc_vy - b.visc_vy) as f32,
+        );
+        let mut cohesion = [0.0; 2];
+        if COHESION {
+            if let Some(c) = &m.cohesion {
+                let cc = c.accel_coef_f32(a.mass as f32 + b.mass as f32, r, inv_r)
+                    * (a.cohesion as f32 * b.cohesion as f32);
+                cohesion = [(cc * dxf) as f64, (cc * dyf) as f64];
+            }
         }
+        [
+            [(pc * dxf) as f64, (pc * dyf) as f64],
+            [(vc * dvx) as f64, (vc * dvy) as f64],
+            cohesion,
+        ]
     }
-    [
-        [(pc * dxf) as f64, (pc * dyf) as f64],
-        [(vc * dvx) as f64, (vc * dvy) as f64],
-        cohesion,
-    ]
-}
-
-/// The force on a due to b [N per m of depth] split by term: (pressure, viscous,
-/// interparticle); b feels the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|².
-#[cfg(not(feature = "f32-pairs"))]
-#[inline(always)]
-pub(super) fn pair_force<const COHESION: bool>(
-    m: &FluidModel,
-    a: &Side,
-    b: &Side,
-    dx: f64,
-    dy: f64,
-    r2: f64,
-) -> [[f64; 2]; 3] {
-    let r = r2.sqrt();
-    // One division for both 1/r and 1/(r² + 0.01h²).
-    let reg = r2 + m.eta2;
-    let inv = 1.0 / (r * reg);
-    let inv_r = reg * inv;
-    let f = m.kernel.dw_dr(r) * inv_r;
-    let mm = a.mass * b.mass;
-    // Eq. (12) times m_a: pressure and viscous terms.
-    let pc = momentum::pressure_coef(mm, a.p_over_rho2, b.p_over_rho2, f);
-    let vc = momentum::viscous_coef(mm, 2.0 * m.mu, a.inv_rho * b.inv_rho, r2, r * inv, f);
-    let pressure = [pc * dx, pc * dy];
-    let viscous = [vc * (a.visc_vx - b.visc_vx), vc * (a.visc_vy - b.visc_vy)];
-    // Eq. (13): F^I_ab.
-    let mut cohesion = [0.0; 2];
-    if COHESION {
-        if let Some(c) = &m.cohesion {
-            let cc = c.accel_coef(a.mass + b.mass, 1.0, r, inv_r) * (a.cohesion * b.cohesion);
-            cohesion = [cc * dx, cc * dy];
+    #[cfg(not(feature = "f32-pairs"))]
+    {
+        let r = r2.sqrt();
+        // One division for both 1/r and 1/(r² + 0.01h²).
+        let reg = r2 + m.eta2;
+        let inv = 1.0 / (r * reg);
+        let inv_r = reg * inv;
+        let f = m.kernel.dw_dr(r) * inv_r;
+        let mm = a.mass * b.mass;
+        // Eq. (12) times m_a: pressure and viscous terms.
+        let pc = momentum::pressure_coef(mm, a.p_over_rho2, b.p_over_rho2, f);
+        let vc = momentum::viscous_coef(mm, 2.0 * m.mu, a.inv_rho * b.inv_rho, r2, r * inv, f);
+        let pressure = [pc * dx, pc * dy];
+        let viscous = [vc * (a.visc_vx - b.visc_vx), vc * (a.visc_vy - b.visc_vy)];
+        // Eq. (13): F^I_ab.
+        let mut cohesion = [0.0; 2];
+        if COHESION {
+            if let Some(c) = &m.cohesion {
+                let cc = c.accel_coef(a.mass + b.mass, 1.0, r, inv_r) * (a.cohesion * b.cohesion);
+                cohesion = [cc * dx, cc * dy];
+            }
         }
+        [pressure, viscous, cohesion]
     }
-    [pressure, viscous, cohesion]
 }
 
 #[inline(always)]
