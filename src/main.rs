@@ -123,6 +123,10 @@ enum Command {
         /// steps, see docs/performance.md). Finished cases are kept as they are.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Cases run at the same time, each on threads/jobs worker threads: more throughput
+        /// than all threads on one case (a 36,000-particle case uses many cores poorly).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -283,6 +287,8 @@ struct Reporter {
     bar: ProgressBar,
     start: Instant,
     last_draw: Instant,
+    /// Prefix of the log lines (cases running side by side log, with their names).
+    label: String,
 }
 
 impl Reporter {
@@ -291,6 +297,17 @@ impl Reporter {
             bar: new_bar(),
             start: Instant::now(),
             last_draw: Instant::now(),
+            label: String::new(),
+        }
+    }
+
+    /// Log lines only, each starting with `name`.
+    fn labelled(name: &str) -> Self {
+        Self {
+            bar: ProgressBar::hidden(),
+            start: Instant::now(),
+            last_draw: Instant::now(),
+            label: format!("{name}: "),
         }
     }
 
@@ -300,7 +317,8 @@ impl Reporter {
         if self.bar.is_hidden() {
             if let Some(s) = &p.sample {
                 tracing::info!(
-                    "t = {:.5} s  step {}  dt = {:.3e} s ({})  u_mean = {:.4e} m/s  {:.0} steps/s",
+                    "{}t = {:.5} s  step {}  dt = {:.3e} s ({})  u_mean = {:.4e} m/s  {:.0} steps/s",
+                    self.label,
                     s.t,
                     p.step,
                     p.dt,
@@ -583,6 +601,18 @@ fn study_case(
     interrupt: &Arc<AtomicBool>,
     fresh: impl FnOnce() -> Result<case::Case>,
 ) -> Result<StudyCase> {
+    study_case_with(name, dir, threads, interrupt, Reporter::new(), fresh)
+}
+
+/// [`study_case`] with the given progress reporter.
+fn study_case_with(
+    name: &str,
+    dir: &Path,
+    threads: usize,
+    interrupt: &Arc<AtomicBool>,
+    mut rep: Reporter,
+    fresh: impl FnOnce() -> Result<case::Case>,
+) -> Result<StudyCase> {
     use fibersph::paper::{self, CaseState};
     let cfg = RunConfig {
         out_dir: dir.to_path_buf(),
@@ -598,7 +628,6 @@ fn study_case(
             CaseState::Fresh => "running",
         }
     );
-    let mut rep = Reporter::new();
     let result = match state {
         CaseState::Done => return Ok(StudyCase::Kept),
         CaseState::Resume => on_pool(|| run::resume(&cfg, &mut |p| rep.update(p))),
@@ -620,9 +649,13 @@ fn cmd_paper(
     t_end: Option<f64>,
     figures_only: bool,
     extra: Vec<String>,
+    jobs: usize,
     threads: Option<usize>,
 ) -> Result<i32> {
     use fibersph::paper;
+    if jobs == 0 {
+        bail!("--jobs must be at least 1");
+    }
     let out = out
         .unwrap_or_else(|| PathBuf::from("runs").join(if quick { "paper-quick" } else { "paper" }));
     let threads = set_threads(threads)?;
@@ -630,18 +663,75 @@ fn cmd_paper(
     set.extend(extra);
     if !figures_only {
         let interrupt = interrupt_flag();
-        for name in paper::CASES {
-            let dir = out.join(name);
-            match study_case(name, &dir, threads, &interrupt, || {
-                Ok(load(name, &set)?.case)
-            })? {
-                StudyCase::Kept => {}
-                StudyCase::Ran(r) => eprintln!(
+        let fresh = |name: &str| -> Result<case::Case> { Ok(load(name, &set)?.case) };
+        let said = |name: &str, outcome: &StudyCase| {
+            if let StudyCase::Ran(r) = outcome {
+                eprintln!(
                     "{name}: finished at t = {:.4} s, u_mean = {:.4} m/s ({:.0} s)",
                     r.t, r.last.u_mean, r.wall_s
-                ),
+                );
+            }
+        };
+        let jobs = jobs.min(paper::CASES.len());
+        if jobs == 1 {
+            for name in paper::CASES {
+                let outcome =
+                    study_case(name, &out.join(name), threads, &interrupt, || fresh(name))?;
+                said(name, &outcome);
                 // Interrupted or diverged: said so; stop (a rerun resumes).
-                StudyCase::Stopped(code) => return Ok(code),
+                if let StudyCase::Stopped(code) = outcome {
+                    return Ok(code);
+                }
+            }
+        } else {
+            // `jobs` workers, each with its own pool, take the cases in turn.
+            let per = (threads / jobs).max(1);
+            eprintln!("{jobs} cases at a time, {per} thread(s) each");
+            let next = std::sync::atomic::AtomicUsize::new(0);
+            let outcomes = Mutex::new(Vec::new());
+            std::thread::scope(|s| {
+                for _ in 0..jobs {
+                    s.spawn(|| {
+                        let pool = rayon::ThreadPoolBuilder::new()
+                            .num_threads(per)
+                            .build()
+                            .context("setting up a case's thread pool");
+                        loop {
+                            let i = next.fetch_add(1, Ordering::SeqCst);
+                            let Some(name) = paper::CASES.get(i) else {
+                                break;
+                            };
+                            if interrupt.load(Ordering::SeqCst) {
+                                break;
+                            }
+                            let outcome = match &pool {
+                                Ok(pool) => pool.install(|| {
+                                    let rep = Reporter::labelled(name);
+                                    let dir = out.join(name);
+                                    study_case_with(name, &dir, per, &interrupt, rep, || {
+                                        fresh(name)
+                                    })
+                                }),
+                                Err(e) => Err(anyhow::anyhow!("{e:#}")),
+                            };
+                            if let Ok(o) = &outcome {
+                                said(name, o);
+                            }
+                            outcomes.lock().expect("outcomes lock").push((i, outcome));
+                        }
+                    });
+                }
+            });
+            let mut outcomes = outcomes.into_inner().expect("outcomes lock");
+            outcomes.sort_by_key(|o| o.0);
+            for (_, outcome) in outcomes {
+                if let StudyCase::Stopped(code) = outcome? {
+                    return Ok(code);
+                }
+            }
+            // A case not started (interrupted before its turn) leaves no figures either.
+            if interrupt.load(Ordering::SeqCst) {
+                return Ok(130);
             }
         }
     }
@@ -1050,8 +1140,9 @@ fn main() {
             t_end,
             figures_only,
             set,
+            jobs,
             threads,
-        } => cmd_paper(quick, out, t_end, figures_only, set, threads),
+        } => cmd_paper(quick, out, t_end, figures_only, set, jobs, threads),
         Command::Analyze {
             dir,
             smoothing_length,

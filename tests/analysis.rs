@@ -188,3 +188,39 @@ fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
     assert_eq!(err.matches("finished earlier, kept").count(), 4, "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph paper --jobs 2`: the four cases two at a time, one thread each, give the same
+/// series to the last bit as one at a time on two threads (results do not depend on the
+/// thread count), and the figure set is written.
+#[test]
+fn paper_jobs_run_cases_side_by_side_with_the_same_results() {
+    let dir = tmpdir("paper-jobs");
+    let run = |sub: &str, extra: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+            .args(["paper", "--quick", "--t-end", "0.003", "--threads", "2"])
+            .args(extra)
+            .arg("--out")
+            .arg(dir.join(sub))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    run("one", &[]);
+    let err = run("two", &["--jobs", "2"]);
+    assert!(err.contains("2 cases at a time, 1 thread(s) each"), "{err}");
+    for case in fibersph::paper::CASES {
+        let series =
+            |sub: &str| std::fs::read(dir.join(sub).join(case).join("series.csv")).unwrap();
+        assert_eq!(series("one"), series("two"), "{case}");
+        let run_json =
+            std::fs::read_to_string(dir.join("two").join(case).join("run.json")).unwrap();
+        assert!(run_json.contains("\"threads\": 1"), "{run_json}");
+    }
+    assert!(dir.join("two").join("paper_comparison.md").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
