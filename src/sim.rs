@@ -241,6 +241,7 @@ impl Simulation {
                 cohesion: if case.cohesion.with_walls { 1.0 } else { 0.0 },
             });
         }
+        model.set_particles(&particles);
         let band = case.walls.rows as f64 * case.domain.dx;
         let pairs = PairBands::new(support, SKIN_OVER_H * h);
         let grid = CellGrid::new(
@@ -341,6 +342,7 @@ impl Simulation {
     pub fn restore(case: &Case, state: SimState) -> Self {
         let mut sim = Self::new(case);
         sim.particles = state.particles;
+        sim.model.set_particles(&sim.particles);
         sim.t = state.t;
         sim.step = state.step;
         sim.dt = state.dt;

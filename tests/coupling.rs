@@ -124,15 +124,30 @@ fn pair_list_stays_complete_in_fast_flow() {
 
 /// The pair loops give the same state to the last bit with every instruction set this CPU has
 /// (the batch form of `fluid::batch` is the scalar code lane by lane): a fiber in a fast flow
-/// with mirror and with particle walls, 300 steps.
+/// with mirror and with particle walls, 300 steps; and the fluid alone with one fluid particle
+/// a little heavier, so that the batch loop reads every particle's mass (no
+/// `FluidModel::fluid_mass`).
 #[test]
 fn pair_loops_do_not_depend_on_the_instruction_set() {
     use fibersph::fluid::batch::Isa;
-    for walls in ["mirror", "particles"] {
+    use fibersph::sim::Simulation;
+    for (walls, uniform) in [("mirror", true), ("particles", true), ("particles", false)] {
         let case = fast_flow_case(walls, &[]);
+        let make = || {
+            let sim = Simulation::new(&case);
+            if uniform {
+                return sim;
+            }
+            let mut p = sim.particles.clone();
+            let fluid = fibersph::particles::Kind::Fluid;
+            let i = p.kind.iter().position(|&k| k == fluid).unwrap();
+            p.mass[i] *= 1.0 + 1e-6;
+            Simulation::from_particles(&case, p)
+        };
         let mut states = Vec::new();
         for isa in Isa::available() {
-            let mut sim = fibersph::sim::Simulation::new(&case);
+            let mut sim = make();
+            assert_eq!(sim.model().fluid_mass.is_some(), uniform);
             sim.set_isa(isa);
             for _ in 0..300 {
                 sim.step().unwrap();
@@ -148,7 +163,10 @@ fn pair_loops_do_not_depend_on_the_instruction_set() {
             "{walls}: the flow did not start (u_max {u0} m/s)"
         );
         for (name, state, _) in &states[1..] {
-            assert!(state == ref0, "{walls}: {name} differs from {name0}");
+            assert!(
+                state == ref0,
+                "{walls} (uniform fluid mass: {uniform}): {name} differs from {name0}"
+            );
         }
     }
 }

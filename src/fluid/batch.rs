@@ -22,7 +22,7 @@ use super::rates::{density_pair, pair_force, total, wall_y, SideFields};
 use super::FluidModel;
 use crate::boundary::walls::MirrorWalls;
 use crate::neighbors::min_image;
-use crate::neighbors::pairs::INDEX;
+use crate::neighbors::pairs::{INDEX, SPECIAL};
 use std::sync::OnceLock;
 
 /// The instruction set the batch loops run with. Only [`Isa::detected`] and
@@ -101,29 +101,29 @@ impl Isa {
 /// `isa`: copies of the call built with AVX2 and with AVX-512 target features, into which the
 /// `#[inline(always)]` loop body is inlined and vectorised, and the plain call otherwise.
 macro_rules! for_isa {
-    (fn $name:ident $(<const $c:ident: bool>)? = $body:ident($($arg:ident: $ty:ty),* $(,)?)) => {
+    (fn $name:ident $(<$(const $c:ident: bool),+>)? = $body:ident($($arg:ident: $ty:ty),* $(,)?)) => {
         #[allow(clippy::too_many_arguments)]
-        fn $name$(<const $c: bool>)?(isa: Isa, $($arg: $ty),*) {
+        fn $name$(<$(const $c: bool),+>)?(isa: Isa, $($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
             #[allow(clippy::too_many_arguments)]
-            unsafe fn avx2$(<const $c: bool>)?($($arg: $ty),*) {
-                $body$(::<$c>)?($($arg),*)
+            unsafe fn avx2$(<$(const $c: bool),+>)?($($arg: $ty),*) {
+                $body$(::<$($c),+>)?($($arg),*)
             }
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
             #[allow(clippy::too_many_arguments)]
-            unsafe fn avx512$(<const $c: bool>)?($($arg: $ty),*) {
-                $body$(::<$c>)?($($arg),*)
+            unsafe fn avx512$(<$(const $c: bool),+>)?($($arg: $ty),*) {
+                $body$(::<$($c),+>)?($($arg),*)
             }
             match isa.0 {
                 // SAFETY: an `Isa` names an instruction set `Isa::available` detected on
                 // this CPU.
                 #[cfg(target_arch = "x86_64")]
-                Level::Avx2 => unsafe { avx2$(::<$c>)?($($arg),*) },
+                Level::Avx2 => unsafe { avx2$(::<$($c),+>)?($($arg),*) },
                 #[cfg(target_arch = "x86_64")]
-                Level::Avx512 => unsafe { avx512$(::<$c>)?($($arg),*) },
-                _ => $body$(::<$c>)?($($arg),*),
+                Level::Avx512 => unsafe { avx512$(::<$($c),+>)?($($arg),*) },
+                _ => $body$(::<$($c),+>)?($($arg),*),
             }
         }
     };
@@ -204,7 +204,7 @@ for_isa!(fn density_isa = density_body(
 /// contributes nothing).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn momentum_body<const COHESION: bool>(
+fn momentum_body<const COHESION: bool, const UNIFORM: bool>(
     m: &FluidModel,
     x: &[f64],
     y: &[f64],
@@ -212,6 +212,7 @@ fn momentum_body<const COHESION: bool>(
     firsts: &[u32],
     partners: &[u32],
     length: f64,
+    fluid_mass: f64,
     tx: &mut [f64],
     ty: &mut [f64],
 ) {
@@ -222,22 +223,28 @@ fn momentum_body<const COHESION: bool>(
     let (x, y, s) = (&x[..n], &y[..n], s.cut(n));
     let len = tx.len();
     let (firsts, partners, ty) = (&firsts[..len], &partners[..len], &mut ty[..len]);
-    let one = |k: usize| momentum_pair::<COHESION>(m, x, y, s, (firsts, partners), length, k);
+    let one = |k: usize| {
+        momentum_pair::<COHESION, UNIFORM>(m, x, y, s, (firsts, partners), length, fluid_mass, k)
+    };
     for k in 0..len {
         (tx[k], ty[k]) = one(k);
     }
 }
 
 /// The force on a due to b of the k-th pair (a, b), zero beyond the support (see
-/// [`momentum_body`]).
+/// [`momentum_body`]). With `UNIFORM` both are taken for fluid particles of mass
+/// `fluid_mass` and Eq. (13) factor 1 (right for a fluid–fluid pair when
+/// [`FluidModel::fluid_mass`] is set), so neither is read.
 #[inline(always)]
-fn momentum_pair<const COHESION: bool>(
+#[allow(clippy::too_many_arguments)]
+fn momentum_pair<const COHESION: bool, const UNIFORM: bool>(
     m: &FluidModel,
     x: &[f64],
     y: &[f64],
     s: SideFields,
     (firsts, partners): (&[u32], &[u32]),
     length: f64,
+    fluid_mass: f64,
     k: usize,
 ) -> (f64, f64) {
     let n = x.len();
@@ -246,7 +253,14 @@ fn momentum_pair<const COHESION: bool>(
     let dx = min_image(x[a] - x[b], length);
     let dy = y[a] - y[b];
     let r2 = dx * dx + dy * dy;
-    let [fx, fy] = total(&pair_force::<COHESION>(m, &s.get(a), &s.get(b), dx, dy, r2));
+    let side = |i: usize| {
+        if UNIFORM {
+            s.fluid(i, fluid_mass)
+        } else {
+            s.get(i)
+        }
+    };
+    let [fx, fy] = total(&pair_force::<COHESION>(m, &side(a), &side(b), dx, dy, r2));
     let inside = r2 < m.kernel.support().powi(2);
     (if inside { fx } else { 0.0 }, if inside { fy } else { 0.0 })
 }
@@ -269,10 +283,32 @@ pub(super) fn momentum<const COHESION: bool>(
     assert_eq!(firsts.len(), partners.len());
     tx.resize(firsts.len(), 0.0);
     ty.resize(firsts.len(), 0.0);
-    momentum_isa::<COHESION>(isa, m, x, y, s, firsts, partners, length, tx, ty)
+    match m.fluid_mass {
+        Some(mf) => {
+            momentum_isa::<COHESION, true>(isa, m, x, y, s, firsts, partners, length, mf, tx, ty);
+            // The pairs that are not fluid–fluid, again with their own fields.
+            for (k, &e) in partners.iter().enumerate() {
+                if e & SPECIAL != 0 {
+                    (tx[k], ty[k]) = momentum_pair::<COHESION, false>(
+                        m,
+                        x,
+                        y,
+                        s,
+                        (firsts, partners),
+                        length,
+                        mf,
+                        k,
+                    );
+                }
+            }
+        }
+        None => {
+            momentum_isa::<COHESION, false>(isa, m, x, y, s, firsts, partners, length, 0.0, tx, ty)
+        }
+    }
 }
 
-for_isa!(fn momentum_isa<const COHESION: bool> = momentum_body(
+for_isa!(fn momentum_isa<const COHESION: bool, const UNIFORM: bool> = momentum_body(
     m: &FluidModel,
     x: &[f64],
     y: &[f64],
@@ -280,6 +316,7 @@ for_isa!(fn momentum_isa<const COHESION: bool> = momentum_body(
     firsts: &[u32],
     partners: &[u32],
     length: f64,
+    fluid_mass: f64,
     tx: &mut [f64],
     ty: &mut [f64],
 ));

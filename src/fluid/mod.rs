@@ -29,6 +29,10 @@ pub struct FluidModel {
     pub mirror: Option<crate::boundary::walls::MirrorWalls>,
     /// The instruction set of the pair loops ([`batch`]; the results do not depend on it).
     pub isa: batch::Isa,
+    /// The mass [kg per m of depth] of every fluid particle, when all have the same one and
+    /// the Eq. (13) factor 1 (the built-in lattices): the batch loop of a fluid–fluid pair
+    /// then reads neither ([`batch`]). Set by [`FluidModel::set_particles`].
+    pub fluid_mass: Option<f64>,
 }
 
 impl FluidModel {
@@ -43,6 +47,45 @@ impl FluidModel {
             cohesion,
             mirror: None,
             isa: batch::Isa::detected(),
+            fluid_mass: None,
         }
+    }
+
+    /// Records whether the fluid particles of `p` share one mass and the Eq. (13) factor 1
+    /// ([`FluidModel::fluid_mass`]); neither changes during a run.
+    pub fn set_particles(&mut self, p: &crate::particles::Particles) {
+        use crate::particles::Kind;
+        let mut fluid = (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid);
+        self.fluid_mass = fluid.next().map(|i| p.mass[i]).filter(|&m0| {
+            (0..p.len())
+                .filter(|&i| p.kind[i] == Kind::Fluid)
+                .all(|i| p.mass[i].to_bits() == m0.to_bits() && p.cohesion[i] == 1.0)
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::{Kind, Particles};
+
+    #[test]
+    fn fluid_mass_only_when_every_fluid_particle_shares_it() {
+        let mut m = FluidModel::new(1e-3, 1000.0, 100.0, 1e-3, None);
+        let mut p = Particles::default();
+        p.push(Kind::Fluid, 0.0, 0.0, 1e-3, 1000.0, 1.0);
+        p.push(Kind::Wall, 0.0, 0.0, 5e-3, 1000.0, 0.0);
+        p.push(Kind::Fluid, 0.0, 0.0, 1e-3, 1000.0, 1.0);
+        m.set_particles(&p);
+        assert_eq!(m.fluid_mass, Some(1e-3), "walls and fibers do not count");
+        p.mass[2] = 1e-3 * (1.0 + f64::EPSILON);
+        m.set_particles(&p);
+        assert_eq!(m.fluid_mass, None, "one fluid mass differs");
+        p.mass[2] = 1e-3;
+        p.cohesion[0] = 0.5;
+        m.set_particles(&p);
+        assert_eq!(m.fluid_mass, None, "an Eq. (13) factor other than 1");
+        m.set_particles(&Particles::default());
+        assert_eq!(m.fluid_mass, None, "no fluid");
     }
 }

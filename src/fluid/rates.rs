@@ -111,6 +111,21 @@ impl<'a> SideFields<'a> {
         }
     }
 
+    /// Fluid particle `i` of mass `mass` and Eq. (13) factor 1 (see
+    /// [`FluidModel::fluid_mass`]): the fields [`SideFields::get`] gives, but for those two,
+    /// which are not read.
+    #[inline(always)]
+    pub(super) fn fluid(&self, i: usize, mass: f64) -> Side {
+        Side {
+            mass,
+            inv_rho: self.inv_rho[i],
+            p_over_rho2: self.p_over_rho2[i],
+            visc_vx: self.visc_vx[i],
+            visc_vy: self.visc_vy[i],
+            cohesion: 1.0,
+        }
+    }
+
     #[inline(always)]
     pub(super) fn get(&self, i: usize) -> Side {
         Side {
