@@ -22,7 +22,7 @@ use super::rates::{density_pair, pair_force, total, wall_y, SideFields};
 use super::FluidModel;
 use crate::boundary::walls::MirrorWalls;
 use crate::neighbors::min_image;
-use crate::neighbors::pairs::{INDEX, SPECIAL};
+use crate::neighbors::pairs::INDEX;
 use std::sync::OnceLock;
 
 /// The instruction set the batch loops run with. Only [`Isa::detected`] and
@@ -265,8 +265,8 @@ fn momentum_pair<const COHESION: bool, const UNIFORM: bool>(
     (if inside { fx } else { 0.0 }, if inside { fy } else { 0.0 })
 }
 
-/// The force on the first particle of each of a band's pairs into (`tx`, `ty`) (resized to
-/// their number), with `isa`; see [`momentum_body`].
+/// The force on the first particle of each of a band's fluid–fluid pairs into (`tx`, `ty`)
+/// (resized to the number of pairs), with `isa`; see [`momentum_body`].
 #[allow(clippy::too_many_arguments)]
 pub(super) fn momentum<const COHESION: bool>(
     isa: Isa,
@@ -283,24 +283,12 @@ pub(super) fn momentum<const COHESION: bool>(
     assert_eq!(firsts.len(), partners.len());
     tx.resize(firsts.len(), 0.0);
     ty.resize(firsts.len(), 0.0);
+    // With one fluid mass, the values of the `SPECIAL` pairs come out wrong here (they are
+    // taken for fluid–fluid pairs); the sums compute those pairs themselves and do not read
+    // them (`MomentumSweep::band`).
     match m.fluid_mass {
         Some(mf) => {
-            momentum_isa::<COHESION, true>(isa, m, x, y, s, firsts, partners, length, mf, tx, ty);
-            // The pairs that are not fluid–fluid, again with their own fields.
-            for (k, &e) in partners.iter().enumerate() {
-                if e & SPECIAL != 0 {
-                    (tx[k], ty[k]) = momentum_pair::<COHESION, false>(
-                        m,
-                        x,
-                        y,
-                        s,
-                        (firsts, partners),
-                        length,
-                        mf,
-                        k,
-                    );
-                }
-            }
+            momentum_isa::<COHESION, true>(isa, m, x, y, s, firsts, partners, length, mf, tx, ty)
         }
         None => {
             momentum_isa::<COHESION, false>(isa, m, x, y, s, firsts, partners, length, 0.0, tx, ty)

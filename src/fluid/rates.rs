@@ -470,7 +470,8 @@ impl MomentumSweep<'_> {
     /// One band of the momentum pass, the force of its k-th pair (a, b) on a given by
     /// `pair(k, a, b)` and of its k-th image (entry e, seen by a) by `image(k, a, e)` (from
     /// the batch buffers, or computed here): sums both halves of every pair and the images in
-    /// a fixed order, adds the diagnostics of the special pairs, and returns those.
+    /// a fixed order, adds the diagnostics of the special pairs, and returns those. A special
+    /// pair's force is computed here with its diagnostics; `pair` is not asked for it.
     #[inline(always)]
     fn band<const COHESION: bool>(
         &self,
@@ -491,22 +492,27 @@ impl MomentumSweep<'_> {
             for k in band.pair_range(a) {
                 let e = partners[k];
                 let b = (e & INDEX) as usize;
-                let [tx, ty] = pair(k, a, b);
-                fx += tx;
-                fy += ty;
-                // SAFETY: e is one of this band's partner entries.
-                let rb = unsafe { w.partner_unchecked(e) };
-                rb.ax -= tx * inv_mass[b];
-                rb.ay -= ty * inv_mass[b];
-                if e & SPECIAL != 0 {
+                let [tx, ty] = if e & SPECIAL != 0 {
+                    // Computed here, once, with the diagnostics that need it by term.
                     let dx = min_image(xa - x[b], length);
                     let dy = ya - y[b];
                     let r2 = dx * dx + dy * dy;
                     if r2 < support2 {
                         let parts = pair_force::<COHESION>(m, &sa, &sides.get(b), dx, dy, r2);
                         special_pair(kind[a], kind[b], &parts, &mut forces);
+                        total(&parts)
+                    } else {
+                        [0.0; 2]
                     }
-                }
+                } else {
+                    pair(k, a, b)
+                };
+                fx += tx;
+                fy += ty;
+                // SAFETY: e is one of this band's partner entries.
+                let rb = unsafe { w.partner_unchecked(e) };
+                rb.ax -= tx * inv_mass[b];
+                rb.ay -= ty * inv_mass[b];
             }
             if m.mirror.is_some() {
                 let (mut ix, mut iy) = (0.0, 0.0);
