@@ -55,12 +55,15 @@ impl FluidModel {
     /// ([`FluidModel::fluid_mass`]); neither changes during a run.
     pub fn set_particles(&mut self, p: &crate::particles::Particles) {
         use crate::particles::Kind;
-        let mut fluid = (0..p.len()).filter(|&i| p.kind[i] == Kind::Fluid);
-        self.fluid_mass = fluid.next().map(|i| p.mass[i]).filter(|&m0| {
-            (0..p.len())
-                .filter(|&i| p.kind[i] == Kind::Fluid)
-                .all(|i| p.mass[i].to_bits() == m0.to_bits() && p.cohesion[i] == 1.0)
-        });
+        let mut fluid = (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .map(|i| (p.mass[i], p.cohesion[i]));
+        self.fluid_mass = match fluid.next() {
+            Some((m0, 1.0)) if fluid.all(|(m, c)| m.to_bits() == m0.to_bits() && c == 1.0) => {
+                Some(m0)
+            }
+            _ => None,
+        };
     }
 }
 
