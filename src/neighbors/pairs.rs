@@ -421,10 +421,8 @@ impl PairBands {
             band.partners.truncate(len);
             band.offsets.push(len as u32);
             band.image_offsets.push(band.images.len() as u32);
-        });
-        // A partner beyond the next band would break the disjointness of `sweep`, and
-        // `Window::partner_unchecked` relies on every partner lying in its band's window.
-        for band in &self.bands {
+            // A partner beyond the next band would break the disjointness of `sweep`, and
+            // `Window::partner_unchecked` relies on every partner lying in its band's window.
             assert!(
                 band.partners
                     .iter()
@@ -432,7 +430,7 @@ impl PairBands {
                     .all(|(&e, &a)| ((e & INDEX) as usize) < band.reach && (e & INDEX) > a),
                 "pair list: a partner lies outside its band's window (bands are too thin)"
             );
-        }
+        });
         self.x0.clear();
         self.x0.extend_from_slice(x);
         self.y0.clear();
