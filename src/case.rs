@@ -327,6 +327,15 @@ pub struct Fluid {
     /// Speed of sound c in Eq. (11) [m/s]. Default 100 (the paper). > 0.
     #[serde(default = "d_c")]
     pub sound_speed: f64,
+    /// δ of the density diffusion (δ-SPH, Molteni & Colagrossi 2009) added to Eq. (9)
+    /// [-]; 0 = off (the paper's scheme). Default 0. Range [0, 1].
+    #[serde(default)]
+    pub density_diffusion: f64,
+    /// A of the particle shifting (Lind et al. 2012, Skillen et al. 2013): fluid particles
+    /// move by −A h |u| Δt ∇C after every step [-]; 0 = off (the paper's scheme). Default 0.
+    /// Range [0, 10].
+    #[serde(default)]
+    pub shifting: f64,
 }
 
 /// Solid walls at y = 0 and y = height.
@@ -603,6 +612,8 @@ impl Default for Fluid {
             density: d_rho0(),
             viscosity: d_mu(),
             sound_speed: d_c(),
+            density_diffusion: 0.0,
+            shifting: 0.0,
         }
     }
 }
@@ -889,6 +900,20 @@ impl Case {
         c.positive("fluid.density", f.density)?;
         c.positive("fluid.viscosity", f.viscosity)?;
         c.positive("fluid.sound_speed", f.sound_speed)?;
+        if !(0.0..=1.0).contains(&f.density_diffusion) {
+            return Err(c.fail(
+                "fluid.density_diffusion",
+                f.density_diffusion,
+                "allowed range [0, 1] (δ of δ-SPH; 0.1 is usual, 0 switches it off)",
+            ));
+        }
+        if !(0.0..=10.0).contains(&f.shifting) {
+            return Err(c.fail(
+                "fluid.shifting",
+                f.shifting,
+                "allowed range [0, 10] (A of the particle shifting; 2 is usual, 0 switches it off)",
+            ));
+        }
         let min_rows = 3u32.max((2.0 * d.h_over_dx - 1e-9).ceil() as u32);
         if self.walls.rows < min_rows || self.walls.rows > 10 {
             return Err(c.fail(

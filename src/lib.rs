@@ -11,6 +11,8 @@
 //! | Eq. (11) equation of state | [`fluid::eos`] |
 //! | Eq. (12) pressure and viscous terms | [`fluid::momentum`] |
 //! | Eq. (13) interparticle force | [`fluid::cohesion`] |
+//! | δ-SPH density diffusion (option) | [`fluid::diffusion`] |
+//! | particle shifting (option) | [`fluid::shifting`] |
 //! | Eqs. (14)–(18) fibers (EBG) | [`fiber`] |
 //! | Eqs. (23)–(25) porous layer | [`boundary::porous`] |
 //! | walls (mirror images; Adami et al. 2012) | [`boundary::walls`] |
@@ -19,6 +21,7 @@
 //! | time stepping, dt criteria | [`integrate`], [`sim`] |
 //! | Eqs. (26)–(28) drag smoothing, fits, conversion; modes; figures | [`analysis`] |
 //! | the paper's study (`fibersph paper`) | [`paper`] |
+//! | the exact start-up channel flow (`fibersph validate channel`) | [`validate::channel`] |
 //!
 //! The library never prints: it logs through `tracing` and reports progress through a
 //! callback; the binary sets up logging and the progress bar.

@@ -157,6 +157,37 @@ enum ValidateCase {
         #[arg(long, default_value_t = 0.05)]
         tolerance: f64,
     },
+    /// The paper's channel without a fiber, started from rest by the Eq. (2) ramp, against
+    /// the exact laminar start-up solution: the wall force every 0.05 s, the velocity profile,
+    /// u_max/u_mean and the transverse agitation near the walls and in the core; a table and
+    /// `channel.json` in the run directory. Exit 1 outside the tolerances. At dx = 1 mm
+    /// (the default) about 15–20 minutes on 2 cores; `--set domain.dx=2e-3` about 2.
+    Channel {
+        /// Overrides, after the validation's own (time.t_end=1.5, output.vtk_every=0,
+        /// output.profile_bins = H/dx).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The run directory (a finished run of the same case is kept, an interrupted one
+        /// resumed).
+        #[arg(long, default_value = "runs/validate-channel")]
+        out: PathBuf,
+        /// Compare an existing run directory (a channel case without a fiber) instead of
+        /// running.
+        #[arg(long, conflicts_with_all = ["set", "out"])]
+        from: Option<PathBuf>,
+        /// Allowed relative error of the wall force [-].
+        #[arg(long, default_value_t = 0.05)]
+        tolerance: f64,
+        /// The wall force is held to the tolerance from this time on [s] (default 0.3 s at
+        /// dx <= 1 mm, 0.5 s at coarser dx).
+        #[arg(long)]
+        check_from: Option<f64>,
+        /// Allowed RMS error of the profile over the bulk speed [-] (at t = 0.5 and 1.0 s).
+        #[arg(long, default_value_t = 0.03)]
+        profile_tolerance: f64,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// dt = "auto" against a smaller acoustic number and the paper's fixed dt on a coupled
     /// case (by default the 3.3 cm fiber, dx = 2 mm, 0.2 m channel, to t = 0.5 s), beside the
     /// run-to-run scatter (the fiber moved by 1e-9 m). About 8 minutes on 2 cores.
@@ -899,7 +930,97 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             runs,
             window,
         } => cmd_validate_compare(&reference, &runs, window),
+        ValidateCase::Channel {
+            set,
+            out,
+            from,
+            tolerance,
+            check_from,
+            profile_tolerance,
+            threads,
+        } => cmd_validate_channel(
+            set,
+            &out,
+            from.as_deref(),
+            (tolerance, check_from, profile_tolerance),
+            threads,
+        ),
     }
+}
+
+/// `fibersph validate channel`: runs (or takes) the channel without a fiber and compares it
+/// with the exact start-up solution ([`fibersph::validate::channel`]).
+fn cmd_validate_channel(
+    set: Vec<String>,
+    out: &Path,
+    from: Option<&Path>,
+    (tolerance, check_from, profile_tolerance): (f64, Option<f64>, f64),
+    threads: Option<usize>,
+) -> Result<i32> {
+    use fibersph::validate::channel::{compare, Tolerances};
+    for (name, v) in [
+        ("--tolerance", tolerance),
+        ("--profile-tolerance", profile_tolerance),
+    ] {
+        if !(v > 0.0 && v.is_finite()) {
+            anyhow::bail!("{name} must be a positive fraction, got {v}");
+        }
+    }
+    let dir = match from {
+        Some(d) => d.to_path_buf(),
+        None => {
+            let threads = set_threads(threads)?;
+            let mut own: Vec<String> = ["time.t_end=1.5", "output.vtk_every=0"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            // One profile bin per particle spacing, from the case as the user sets it.
+            let probe = load("channel", &[own.clone(), set.clone()].concat())?.case;
+            let bins = (probe.domain.height / probe.domain.dx).round() as u64;
+            own.push(format!("output.profile_bins={bins}"));
+            own.extend(set);
+            let case = load("channel", &own)?.case;
+            if !case.fiber.is_empty() {
+                anyhow::bail!("the channel validation runs without a fiber");
+            }
+            if let Ok(old) = std::fs::read_to_string(out.join("case.toml")) {
+                let same = case::parse(&old, "case.toml", &[]).is_ok_and(|c| c == case);
+                if !same {
+                    eprintln!(
+                        "error: {} holds a run of another case; choose another --out or remove it",
+                        out.display()
+                    );
+                    return Ok(2);
+                }
+            }
+            let interrupt = interrupt_flag();
+            if let StudyCase::Stopped(code) =
+                study_case("channel", out, threads, &interrupt, || Ok(case.clone()))?
+            {
+                return Ok(code);
+            }
+            out.to_path_buf()
+        }
+    };
+    let probe = load(&dir.join("case.toml").to_string_lossy(), &[])?.case;
+    let t_end = fibersph::analysis::Table::read(&dir.join("series.csv"))?
+        .col("t")?
+        .last()
+        .copied()
+        .unwrap_or(0.0);
+    let mut tol = Tolerances::defaults(probe.domain.dx, t_end);
+    tol.wall_force = tolerance;
+    tol.profile = profile_tolerance;
+    if let Some(t) = check_from {
+        tol.wall_force_from = t;
+    }
+    let rep = compare(&dir, Some(tol))?;
+    print!("{}", fibersph::validate::channel::table(&rep));
+    let json = dir.join("channel.json");
+    fibersph::output::write_atomic(&json, serde_json::to_string_pretty(&rep)?.as_bytes())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
+    println!("written: {}", json.display());
+    Ok(if rep.passed { 0 } else { 1 })
 }
 
 /// The column heads of [`print_differences`].

@@ -61,6 +61,19 @@ pub struct Sample {
     pub drag: Option<rates::Drag>,
 }
 
+/// (y, v_y) of a particle reflected back into [0, `height`] if it has left it through a
+/// wall (unchanged inside; a NaN is left to the guards).
+#[inline(always)]
+pub fn mirror_reflect(y: f64, vy: f64, height: f64) -> (f64, f64) {
+    if y < 0.0 {
+        (-y, -vy)
+    } else if y > height {
+        (2.0 * height - y, -vy)
+    } else {
+        (y, vy)
+    }
+}
+
 /// The bin of `y` among `bins` equal bins across [0, `height`] (clamped to the end bins).
 pub fn profile_bin(y: f64, height: f64, bins: usize) -> usize {
     ((y / height * bins as f64).floor().max(0.0) as usize).min(bins - 1)
@@ -150,6 +163,11 @@ pub struct ProfileBin {
     pub u_x: f64,
     /// Number of particles in the bin.
     pub count: usize,
+    /// Mean height of the bin's particles [m] (NaN if empty).
+    pub y_mean: f64,
+    /// RMS of u_y of the bin's particles [m/s] (NaN if empty): the transverse agitation,
+    /// zero in a laminar channel flow.
+    pub v_rms: f64,
 }
 
 /// A running simulation.
@@ -162,6 +180,8 @@ pub struct Simulation {
     dtc: DtControl,
     scratch: PermuteScratch,
     wall_buf: Vec<walls::WallState>,
+    /// The concentration gradient of the particle shifting (scratch).
+    shift_buf: Vec<[f64; 2]>,
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
     pairs: PairBands,
@@ -234,6 +254,11 @@ impl Simulation {
             case.fluid.viscosity,
             cohesion,
         );
+        model.diffusion = crate::fluid::diffusion::coefficient(
+            case.fluid.density_diffusion,
+            h,
+            case.fluid.sound_speed,
+        );
         if case.walls.model == WallModel::Mirror {
             model.mirror = Some(MirrorWalls {
                 height: case.domain.height,
@@ -260,6 +285,7 @@ impl Simulation {
             dtc,
             scratch: PermuteScratch::default(),
             wall_buf: Vec::new(),
+            shift_buf: Vec::new(),
             rates: Vec::new(),
             density_rates: Vec::new(),
             pairs,
@@ -590,6 +616,11 @@ impl Simulation {
         let chunk = CHUNK;
         // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
         //    pair list was built.
+        // The walls at y = 0 and H are impermeable: a fluid particle that the drift takes
+        // through one is reflected back (position and normal velocity). With mirror walls a
+        // wall is a symmetry plane of the particle set, and the reflected particle is the
+        // image that would have entered.
+        let reflect = self.case.fluid.enabled.then_some(self.case.domain.height);
         let moved = {
             let p = &mut self.particles;
             let (x0, y0) = self.pairs.origin();
@@ -618,6 +649,11 @@ impl Simulation {
                         vys[k] += 0.5 * dt * ays[k];
                         xs[k] = wrap(xs[k] + dt * vxs[k], length);
                         ys[k] += dt * vys[k];
+                        if let Some(height) = reflect {
+                            if kinds[k] == Kind::Fluid {
+                                (ys[k], vys[k]) = mirror_reflect(ys[k], vys[k], height);
+                            }
+                        }
                         if listed {
                             let i = base + k;
                             let (dx, dy) = displacement(xs[k], ys[k], x0[i], y0[i], length);
@@ -772,6 +808,10 @@ impl Simulation {
         if let Some((_, i, breach)) = bad {
             return Err(self.divergence(i, breach));
         }
+        // 5. Particle shifting (an option; off in the paper's scheme).
+        if self.case.fluid.enabled && self.case.fluid.shifting > 0.0 {
+            self.shift_particles(dt);
+        }
         (self.dt, self.dt_limit) = self.dtc.next(v2.sqrt(), a2.sqrt());
         if self.case.fluid.enabled {
             let cur = self.forces();
@@ -779,6 +819,37 @@ impl Simulation {
         }
         lap(&mut t0, &mut self.times.integrate);
         Ok(())
+    }
+
+    /// Moves the fluid particles by the shifting of [`crate::fluid::shifting`] for a step of
+    /// `dt` [s] (positions only; the pair list's skin check sees the move at the next drift).
+    fn shift_particles(&mut self, dt: f64) {
+        use crate::fluid::shifting;
+        let length = self.case.domain.length;
+        shifting::concentration_gradient(
+            &self.model,
+            &self.pairs,
+            &self.particles,
+            length,
+            &mut self.shift_buf,
+        );
+        let (a, h) = (self.case.fluid.shifting, self.case.h());
+        let height = self.case.domain.height;
+        let grad = &self.shift_buf;
+        let p = &mut self.particles;
+        (&mut p.x, &mut p.y, &p.vx, &p.vy, &p.kind)
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(CHUNK)
+            .for_each(|(i, (x, y, vx, vy, kind))| {
+                if *kind != Kind::Fluid {
+                    return;
+                }
+                let [sx, sy] = shifting::shift(a, h, vx.hypot(*vy), dt, grad[i]);
+                *x = wrap(*x + sx, length);
+                // A shift never takes a particle through a wall.
+                *y = (*y + sy).clamp(1e-9 * height, height * (1.0 - 1e-9));
+            });
     }
 
     /// Diagnostics of the current state (serial, in storage order: deterministic).
@@ -818,10 +889,12 @@ impl Simulation {
         }
     }
 
-    /// Mean u_x of fluid particles in `bins` equal bins across y ∈ [0, H].
+    /// Mean u_x, mean height and RMS u_y of fluid particles in `bins` equal bins across
+    /// y ∈ [0, H].
     pub fn profile(&self, bins: usize) -> Vec<ProfileBin> {
         let hgt = self.case.domain.height;
-        let mut sum = vec![0.0; bins];
+        // Per bin: Σu_x, Σy, Σu_y², count.
+        let mut sum = vec![[0.0; 3]; bins];
         let mut cnt = vec![0usize; bins];
         let p = &self.particles;
         for i in 0..p.len() {
@@ -829,19 +902,52 @@ impl Simulation {
                 continue;
             }
             let b = profile_bin(p.y[i], hgt, bins);
-            sum[b] += p.vx[i];
+            sum[b][0] += p.vx[i];
+            sum[b][1] += p.y[i];
+            sum[b][2] += p.vy[i] * p.vy[i];
             cnt[b] += 1;
         }
         (0..bins)
-            .map(|b| ProfileBin {
-                y: (b as f64 + 0.5) * hgt / bins as f64,
-                u_x: if cnt[b] > 0 {
-                    sum[b] / cnt[b] as f64
-                } else {
-                    f64::NAN
-                },
-                count: cnt[b],
+            .map(|b| {
+                let n = cnt[b] as f64;
+                let mean = |s: f64| if cnt[b] > 0 { s / n } else { f64::NAN };
+                ProfileBin {
+                    y: (b as f64 + 0.5) * hgt / bins as f64,
+                    u_x: mean(sum[b][0]),
+                    count: cnt[b],
+                    y_mean: mean(sum[b][1]),
+                    v_rms: mean(sum[b][2]).sqrt(),
+                }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mirror_reflect;
+
+    #[test]
+    fn mirror_walls_reflect_a_crossing_particle() {
+        let h = 0.09;
+        assert_eq!(
+            mirror_reflect(0.01, -1.0, h),
+            (0.01, -1.0),
+            "inside: unchanged"
+        );
+        assert_eq!(
+            mirror_reflect(-1e-7, -2.0, h),
+            (1e-7, 2.0),
+            "through the bottom"
+        );
+        let (y, v) = mirror_reflect(h + 1e-6, 0.5, h);
+        assert!(
+            (y - (h - 1e-6)).abs() < 1e-15 && v == -0.5,
+            "through the top"
+        );
+        assert!(
+            mirror_reflect(f64::NAN, 1.0, h).0.is_nan(),
+            "NaN left to the guards"
+        );
     }
 }

@@ -308,3 +308,78 @@ fn validate_timestep_small() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph validate channel`: runs the channel into `--out`, prints the table, writes
+/// `channel.json` and exits 0 when within the tolerances; `--from` compares an existing run
+/// and exits 1 when outside them (here: held to a tolerance below what it reaches); a second
+/// call keeps the finished run.
+#[test]
+fn validate_channel_runs_compares_and_fails_outside_tolerance() {
+    let dir = tmpdir("validate-channel");
+    let small = [
+        "domain.length=0.02",
+        "domain.height=0.02",
+        "fluid.viscosity=0.1",
+        "porous.enabled=false",
+        "cohesion.enabled=false",
+        "time.t_end=0.1",
+    ];
+    let mut args: Vec<String> = [
+        "validate",
+        "channel",
+        "--threads",
+        "1",
+        "--check-from",
+        "0.05",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for s in small {
+        args.push("--set".into());
+        args.push(s.into());
+    }
+    args.push("--out".into());
+    args.push(dir.to_string_lossy().into());
+    let out = bin().args(&args).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("wall force") && text.contains("passed"),
+        "{text}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("channel.json")).unwrap()).unwrap();
+    assert_eq!(json["passed"], true);
+    assert_eq!(json["wall_force"].as_array().unwrap().len(), 2);
+    // One profile bin per dx: 20 bins.
+    let bins = json["profiles"][0]["bins"].as_array().unwrap().len();
+    assert_eq!(bins, 20);
+    // Again: the finished run is kept (stderr says so) and compared the same.
+    let again = bin().args(&args).output().unwrap();
+    assert_eq!(again.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("kept"));
+    // Held to 0.1 %, below what it reaches (about 1.5 %): exit 1, FAIL in the table.
+    let strict = bin()
+        .args(["validate", "channel", "--from"])
+        .arg(&dir)
+        .args(["--tolerance", "0.001", "--check-from", "0.05"])
+        .output()
+        .unwrap();
+    assert_eq!(strict.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&strict.stdout).contains("FAIL"));
+    // A run with a fiber is refused with a message that names its case file.
+    let bad = bin()
+        .args(["validate", "channel", "--from"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("case.toml"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -101,8 +101,10 @@ fn fast_flow_case(walls: &str, extra: &[&str]) -> Case {
 /// between builds, so the check is not vacuous.
 #[test]
 fn pair_list_stays_complete_in_fast_flow() {
-    for walls in ["mirror", "particles"] {
-        let case = fast_flow_case(walls, &["porous.enabled=false"]);
+    // The shifting moves particles after the drift: the skin check must see that too.
+    for (walls, shifting) in [("mirror", "0"), ("particles", "0"), ("mirror", "2")] {
+        let shift = format!("fluid.shifting={shifting}");
+        let case = fast_flow_case(walls, &["porous.enabled=false", &shift]);
         let mut sim = fibersph::sim::Simulation::new(&case);
         let mut max_u = 0.0f64;
         for _ in 0..2000 {
@@ -126,13 +128,20 @@ fn pair_list_stays_complete_in_fast_flow() {
 /// (the batch form of `fluid::batch` is the scalar code lane by lane): a fiber in a fast flow
 /// with mirror and with particle walls, 300 steps; and the fluid alone with one fluid particle
 /// a little heavier, so that the batch loop reads every particle's mass (no
-/// `FluidModel::fluid_mass`).
+/// `FluidModel::fluid_mass`); and with the density diffusion and the particle shifting on.
 #[test]
 fn pair_loops_do_not_depend_on_the_instruction_set() {
     use fibersph::fluid::batch::Isa;
     use fibersph::sim::Simulation;
-    for (walls, uniform) in [("mirror", true), ("particles", true), ("particles", false)] {
-        let case = fast_flow_case(walls, &[]);
+    let options: &[&str] = &["fluid.density_diffusion=0.1", "fluid.shifting=2"];
+    for (walls, uniform, set) in [
+        ("mirror", true, &[][..]),
+        ("particles", true, &[][..]),
+        ("particles", false, &[][..]),
+        ("mirror", true, options),
+        ("particles", false, options),
+    ] {
+        let case = fast_flow_case(walls, set);
         let make = || {
             let sim = Simulation::new(&case);
             if uniform {
@@ -165,7 +174,7 @@ fn pair_loops_do_not_depend_on_the_instruction_set() {
         for (name, state, _) in &states[1..] {
             assert!(
                 state == ref0,
-                "{walls} (uniform fluid mass: {uniform}): {name} differs from {name0}"
+                "{walls} (uniform fluid mass: {uniform}, {set:?}): {name} differs from {name0}"
             );
         }
     }

@@ -13,6 +13,8 @@ const KEYS: &[&str] = &[
     "fluid.density",
     "fluid.viscosity",
     "fluid.sound_speed",
+    "fluid.density_diffusion",
+    "fluid.shifting",
     "walls.model",
     "walls.rows",
     "cohesion.enabled",

@@ -405,3 +405,66 @@ fn vorticity_of_shear_and_rotation() {
         assert!(checked > 1000, "{checked}");
     }
 }
+
+/// The channel started from rest against the exact start-up solution
+/// (`fibersph validate channel`, small form): a 20 mm channel with μ = 0.1 Pa s, so that the
+/// Stokes layers (√(νt) = 2.2–5 mm at t = 0.05–0.25 s) are resolved by dx = 1 mm and the flow
+/// stays laminar (Re ≈ 40). Without Eq. (13) the SPH wall force is within 1.6 % of the exact
+/// one from t = 0.05 s and the profile within 0.9 % RMS (reached); the tolerances are 3 % and
+/// 2 %. Negative controls: the same run compared with the solution for a viscosity 20 % too
+/// high, and the run with Eq. (13) on every pair (the paper as printed; its lattice stiffness
+/// carries shear stress a fluid does not: +27 % at 0.05 s), both fail.
+#[test]
+fn channel_startup_matches_exact_solution_when_resolved() {
+    use fibersph::validate::channel::{compare, Tolerances};
+    let set = |cohesion: bool| {
+        builtin(
+            "channel",
+            &[
+                "domain.length=0.02",
+                "domain.height=0.02",
+                "fluid.viscosity=0.1",
+                "porous.enabled=false",
+                "time.t_end=0.25",
+                "output.vtk_every=0",
+                "output.profile_bins=20",
+                if cohesion {
+                    "cohesion.enabled=true"
+                } else {
+                    "cohesion.enabled=false"
+                },
+            ],
+        )
+    };
+    let tol = || Tolerances {
+        wall_force: 0.03,
+        wall_force_from: 0.05,
+        profile: 0.02,
+        profile_times: vec![0.25],
+    };
+    let mut worst = Vec::new();
+    for cohesion in [false, true] {
+        let dir = tmpdir(&format!("channel-startup-{cohesion}"));
+        run::run(&set(cohesion), &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
+        let rep = compare(&dir, Some(tol())).unwrap();
+        assert_eq!(rep.wall_force.len(), 5, "a check every 0.05 s to 0.25 s");
+        assert_eq!(rep.profiles.iter().filter(|p| p.checked).count(), 1);
+        worst.push((rep.passed, rep.wall_force_worst, rep.profiles[0].rms_rel));
+        if !cohesion {
+            assert!(rep.passed, "{}", fibersph::validate::channel::table(&rep));
+            // The same run against the solution for ν 20 % too high fails.
+            let text = std::fs::read_to_string(dir.join("case.toml")).unwrap();
+            let wrong = text.replace("viscosity = 0.1", "viscosity = 0.12");
+            assert_ne!(wrong, text, "the case file names the viscosity");
+            std::fs::write(dir.join("case.toml"), wrong).unwrap();
+            let rep = compare(&dir, Some(tol())).unwrap();
+            assert!(!rep.passed, "a 20 % viscosity error goes unnoticed");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    let (passed, force, _) = worst[1];
+    assert!(
+        !passed && force > 0.1,
+        "Eq. (13) on every pair: wall force error only {force}"
+    );
+}

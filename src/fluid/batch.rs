@@ -19,7 +19,7 @@
 //! choices and what did not help: docs/performance.md, "Fourth stage".
 
 use super::rates::{density_pair, pair_force, total, wall_y, SideFields};
-use super::FluidModel;
+use super::{diffusion, FluidModel};
 use crate::boundary::walls::MirrorWalls;
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::INDEX;
@@ -137,6 +137,10 @@ pub(super) struct Fields<'a> {
     pub vx: &'a [f64],
     pub vy: &'a [f64],
     pub mass: &'a [f64],
+    /// ρ, read by the density diffusion only.
+    pub rho: &'a [f64],
+    /// 1/ρ, read by the density diffusion of the images only.
+    pub inv_rho: &'a [f64],
 }
 
 /// Index i clamped into a slice of length `n` > 0: lets the compiler drop the bounds checks
@@ -147,9 +151,12 @@ fn clamp(i: u32, n: usize) -> usize {
     (i as usize).min(n - 1)
 }
 
-/// Eq. (9)'s pair factor ([`density_pair`]) of every pair (firsts[k], partners[k]) into `out`.
+/// Eq. (9)'s pair factor ([`density_pair`]) of every pair (firsts[k], partners[k]) into `out`
+/// and, with `DIFFUSION`, the pair quantity q_ab of the density diffusion
+/// ([`super::diffusion::pair`]) into `q`.
 #[inline(always)]
-fn density_body(
+#[allow(clippy::too_many_arguments)]
+fn density_body<const DIFFUSION: bool>(
     m: &FluidModel,
     f: Fields,
     firsts: &[u32],
@@ -157,23 +164,38 @@ fn density_body(
     length: f64,
     half_dt: f64,
     out: &mut [f64],
+    q: &mut [f64],
 ) {
     let n = f.x.len();
     if n == 0 {
         return;
     }
     let (x, y, vx, vy) = (&f.x[..n], &f.y[..n], &f.vx[..n], &f.vy[..n]);
+    let rho = &f.rho[..n];
     let len = out.len();
     let (firsts, partners) = (&firsts[..len], &partners[..len]);
+    let q = if DIFFUSION {
+        &mut q[..len]
+    } else {
+        &mut q[..0]
+    };
+    let coef = m.diffusion;
     for k in 0..len {
         let a = clamp(firsts[k], n);
         let b = clamp(partners[k] & INDEX, n);
         let dx = min_image(x[a] - x[b], length);
-        out[k] = density_pair(m, vx[a] - vx[b], vy[a] - vy[b], dx, y[a] - y[b], half_dt);
+        let (c, fw) = density_pair(m, vx[a] - vx[b], vy[a] - vy[b], dx, y[a] - y[b], half_dt);
+        out[k] = c;
+        if DIFFUSION {
+            q[k] = diffusion::pair(coef, rho[a], rho[b], fw);
+        }
     }
 }
 
-/// Eq. (9)'s pair factor of a band's pairs into `out` (resized to their number), with `isa`.
+/// Eq. (9)'s pair factor of a band's pairs into `out` (resized to their number), with `isa`;
+/// with density diffusion ([`FluidModel::diffusion`] > 0) also its pair quantities into `q`
+/// (resized likewise; left empty without).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn density(
     isa: Isa,
     m: &FluidModel,
@@ -182,14 +204,20 @@ pub(super) fn density(
     length: f64,
     half_dt: f64,
     out: &mut Vec<f64>,
+    q: &mut Vec<f64>,
 ) {
     let (firsts, partners) = pairs;
     assert_eq!(firsts.len(), partners.len());
     out.resize(firsts.len(), 0.0);
-    density_isa(isa, m, f, firsts, partners, length, half_dt, out)
+    if m.diffusion > 0.0 {
+        q.resize(firsts.len(), 0.0);
+        density_isa::<true>(isa, m, f, firsts, partners, length, half_dt, out, q)
+    } else {
+        density_isa::<false>(isa, m, f, firsts, partners, length, half_dt, out, q)
+    }
 }
 
-for_isa!(fn density_isa = density_body(
+for_isa!(fn density_isa<const DIFFUSION: bool> = density_body(
     m: &FluidModel,
     f: Fields,
     firsts: &[u32],
@@ -197,6 +225,7 @@ for_isa!(fn density_isa = density_body(
     length: f64,
     half_dt: f64,
     out: &mut [f64],
+    q: &mut [f64],
 ));
 
 /// Eqs. (12)–(13): the total force on the first particle of every pair, (`tx`, `ty`) [N per m
@@ -310,10 +339,11 @@ for_isa!(fn momentum_isa<const COHESION: bool, const UNIFORM: bool> = momentum_b
 ));
 
 /// Eq. (9) on a from the mirror image (entry `images[k]`) of fluid particle b that the k-th
-/// image pair's a sees: m_b times [`density_pair`] with the reflected velocity (u_x, −u_y).
+/// image pair's a sees: m_b times [`density_pair`] with the reflected velocity (u_x, −u_y),
+/// plus with `DIFFUSION` the density diffusion from the image (which carries b's density).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn density_images_body(
+fn density_images_body<const DIFFUSION: bool>(
     m: &FluidModel,
     walls: &MirrorWalls,
     f: Fields,
@@ -328,15 +358,22 @@ fn density_images_body(
         return;
     }
     let (x, y, vx, vy, mass) = (&f.x[..n], &f.y[..n], &f.vx[..n], &f.vy[..n], &f.mass[..n]);
+    let (rho, inv_rho) = (&f.rho[..n], &f.inv_rho[..n]);
     let len = out.len();
     let (firsts, images) = (&firsts[..len], &images[..len]);
+    let coef = m.diffusion;
     for k in 0..len {
         let a = clamp(firsts[k], n);
         let e = images[k];
         let b = clamp(e & INDEX, n);
         let dx = min_image(x[a] - x[b], length);
         let dy = y[a] - (2.0 * wall_y(e, walls) - y[b]);
-        out[k] = mass[b] * density_pair(m, vx[a] - vx[b], vy[a] + vy[b], dx, dy, half_dt);
+        let (c, fw) = density_pair(m, vx[a] - vx[b], vy[a] + vy[b], dx, dy, half_dt);
+        out[k] = if DIFFUSION {
+            mass[b] * (c + inv_rho[b] * diffusion::pair(coef, rho[a], rho[b], fw))
+        } else {
+            mass[b] * c
+        };
     }
 }
 
@@ -356,10 +393,14 @@ pub(super) fn density_images(
     let (firsts, images) = images;
     assert_eq!(firsts.len(), images.len());
     out.resize(firsts.len(), 0.0);
-    density_images_isa(isa, m, walls, f, firsts, images, length, half_dt, out)
+    if m.diffusion > 0.0 {
+        density_images_isa::<true>(isa, m, walls, f, firsts, images, length, half_dt, out)
+    } else {
+        density_images_isa::<false>(isa, m, walls, f, firsts, images, length, half_dt, out)
+    }
 }
 
-for_isa!(fn density_images_isa = density_images_body(
+for_isa!(fn density_images_isa<const DIFFUSION: bool> = density_images_body(
     m: &FluidModel,
     walls: &MirrorWalls,
     f: Fields,

@@ -1,12 +1,15 @@
-//! Weakly compressible SPH fluid: the terms of Eqs. (9), (11), (12) and (13), each in its own
-//! module, composed in [`rates`] into one pair loop per fluid particle.
+//! Weakly compressible SPH fluid: the terms of Eqs. (9), (11), (12) and (13) and the optional
+//! density diffusion (δ-SPH), each in its own module, composed in [`rates`] into the pair
+//! loops.
 
 pub mod batch;
 pub mod cohesion;
 pub mod continuity;
+pub mod diffusion;
 pub mod eos;
 pub mod momentum;
 pub mod rates;
+pub mod shifting;
 
 use crate::kernel::CubicSpline;
 pub use cohesion::Cohesion;
@@ -25,6 +28,8 @@ pub struct FluidModel {
     pub eta2: f64,
     /// The interparticle force of Eq. (13), if switched on.
     pub cohesion: Option<Cohesion>,
+    /// The density-diffusion coefficient 2δhc of δ-SPH [m³/s] ([`diffusion`]); 0 = off.
+    pub diffusion: f64,
     /// Mirror-image walls at y = 0 and y = H, if the case uses them.
     pub mirror: Option<crate::boundary::walls::MirrorWalls>,
     /// The instruction set of the pair loops ([`batch`]; the results do not depend on it).
@@ -45,6 +50,7 @@ impl FluidModel {
             mu,
             eta2: 0.01 * h * h,
             cohesion,
+            diffusion: 0.0,
             mirror: None,
             isa: batch::Isa::detected(),
             fluid_mass: None,

@@ -150,7 +150,8 @@ pub(super) fn wall_y(code: u32, w: &MirrorWalls) -> f64 {
 
 /// Eq. (9) for one pair at mid-step positions: (u_ab · r_ab) (dW/dr)/r, with (dx, dy) =
 /// r_a − r_b at the end of the drift moved back by half a step with the pair's relative
-/// velocity (dux, duy). dρ_a/dt gains m_b times it, dρ_b/dt m_a times it.
+/// velocity (dux, duy). dρ_a/dt gains m_b times it, dρ_b/dt m_a times it. Also returns
+/// (dW/dr)/r at that distance (for the density diffusion of [`super::diffusion`]).
 #[inline(always)]
 pub(super) fn density_pair(
     m: &FluidModel,
@@ -159,7 +160,7 @@ pub(super) fn density_pair(
     dx: f64,
     dy: f64,
     half_dt: f64,
-) -> f64 {
+) -> (f64, f64) {
     #[cfg(feature = "f32-pairs")]
     {
         let (dux, duy) = (dux as f32, duy as f32);
@@ -167,7 +168,7 @@ pub(super) fn density_pair(
         let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
         let r = (hx * hx + hy * hy).max(1e-30).sqrt();
         let f = m.kernel.dw_dr_f32(r) / r;
-        ((dux * hx + duy * hy) * f) as f64
+        (((dux * hx + duy * hy) * f) as f64, f as f64)
     }
     #[cfg(not(feature = "f32-pairs"))]
     {
@@ -175,7 +176,7 @@ pub(super) fn density_pair(
         // The floor keeps coincident particles (dW/dr = 0 at r = 0) finite.
         let r = (hx * hx + hy * hy).max(1e-300).sqrt();
         let f = m.kernel.dw_dr(r) / r;
-        continuity::density_rate(1.0, dux, duy, hx, hy, f)
+        (continuity::density_rate(1.0, dux, duy, hx, hy, f), f)
     }
 }
 
@@ -272,13 +273,23 @@ pub fn compute_density_rates(
     // No per-band result (a vector of a zero-sized type does not allocate).
     let mut none = vec![(); pairs.len()];
     let (x, y, vx, vy, mass) = (&p.x, &p.y, &p.vx, &p.vy, &p.mass);
+    let (rho, inv_rho) = (&p.rho, &p.inv_rho);
     let zero = |_: usize, d: &mut f64| *d = 0.0;
     let isa = m.isa;
-    let fields = Fields { x, y, vx, vy, mass };
+    let fields = Fields {
+        x,
+        y,
+        vx,
+        vy,
+        mass,
+        rho,
+        inv_rho,
+    };
+    let diffusion = m.diffusion > 0.0;
     pairs.sweep_from(out, &mut none, zero, |band: &Band, w: &mut Window<f64>| {
         BUFFER.with_borrow_mut(|buf| {
-            let (c, ci) = (&mut buf.c, &mut buf.ci);
-            batch::density(isa, m, fields, band.pairs(), length, half_dt, c);
+            let (c, ci, q) = (&mut buf.c, &mut buf.ci, &mut buf.q);
+            batch::density(isa, m, fields, band.pairs(), length, half_dt, c, q);
             if let Some(walls) = &m.mirror {
                 batch::density_images(
                     isa,
@@ -297,11 +308,24 @@ pub fn compute_density_rates(
             for a in band.start..band.end {
                 let ma = mass[a];
                 let mut d = 0.0;
-                for k in band.pair_range(a) {
-                    let e = partners[k];
-                    d += mass[(e & INDEX) as usize] * c[k];
-                    // SAFETY: e is one of this band's partner entries.
-                    unsafe { *w.partner_unchecked(e) += ma * c[k] };
+                if diffusion {
+                    // Eq. (9) plus δ-SPH: a gains V_b q_ab, b gains −V_a q_ab.
+                    let q = &q[..partners.len()];
+                    let va = ma * inv_rho[a];
+                    for k in band.pair_range(a) {
+                        let e = partners[k];
+                        let b = (e & INDEX) as usize;
+                        d += mass[b] * (c[k] + inv_rho[b] * q[k]);
+                        // SAFETY: e is one of this band's partner entries.
+                        unsafe { *w.partner_unchecked(e) += ma * c[k] - va * q[k] };
+                    }
+                } else {
+                    for k in band.pair_range(a) {
+                        let e = partners[k];
+                        d += mass[(e & INDEX) as usize] * c[k];
+                        // SAFETY: e is one of this band's partner entries.
+                        unsafe { *w.partner_unchecked(e) += ma * c[k] };
+                    }
                 }
                 if m.mirror.is_some() {
                     // Images: Eq. (9) on a only.
@@ -319,9 +343,10 @@ pub fn compute_density_rates(
 /// band once, then reused.
 #[derive(Default)]
 struct Buffers {
-    /// Density pass: pairs, images.
+    /// Density pass: pairs, images, the density diffusion of the pairs.
     c: Vec<f64>,
     ci: Vec<f64>,
+    q: Vec<f64>,
     /// Momentum pass: pair forces, image forces (x, y).
     tx: Vec<f64>,
     ty: Vec<f64>,

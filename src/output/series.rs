@@ -190,13 +190,18 @@ impl RowFile {
     }
 }
 
-/// Appends binned profiles to `profile.csv`: `t [s]`, `y [m]`, `u_x [m/s]`, `count [-]`.
+/// Appends binned profiles to `profile.csv`: `t [s]`, `y [m]` (bin centre), `u_x [m/s]`,
+/// `count [-]`, `y_mean [m]` (mean height of the bin's particles), `v_rms [m/s]` (RMS of u_y).
 pub struct ProfileWriter(RowFile);
 
 impl ProfileWriter {
     /// Creates `path` with its header.
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        RowFile::create(path, "t [s],y [m],u_x [m/s],count [-]").map(Self)
+        RowFile::create(
+            path,
+            "t [s],y [m],u_x [m/s],count [-],y_mean [m],v_rms [m/s]",
+        )
+        .map(Self)
     }
 
     /// Continues `path` after its first `rows` rows.
@@ -213,7 +218,10 @@ impl ProfileWriter {
     pub fn write(&mut self, t: f64, bins: &[ProfileBin]) -> std::io::Result<()> {
         let mut buf = String::new();
         for b in bins {
-            buf.push_str(&format!("{t:.9e},{:.9e},{:.9e},{}\n", b.y, b.u_x, b.count));
+            buf.push_str(&format!(
+                "{t:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e}\n",
+                b.y, b.u_x, b.count, b.y_mean, b.v_rms
+            ));
         }
         self.0.append(&buf, bins.len() as u64)
     }

@@ -228,6 +228,8 @@ mod elastica_tests {
 /// dt = "auto", with a smaller acoustic number, and with the paper's fixed dt, each compared
 /// with the auto run; beside them the auto run with the fiber moved by a billionth of a metre,
 /// whose difference from the auto run is the run-to-run scatter of the (unsteady) flow itself.
+pub mod channel;
+
 pub mod timestep {
     use crate::analysis::{AnalysisError, Table};
 
