@@ -184,10 +184,13 @@ fn density_body<const DIFFUSION: bool>(
         let a = clamp(firsts[k], n);
         let b = clamp(partners[k] & INDEX, n);
         let dx = min_image(x[a] - x[b], length);
-        let (c, fw) = density_pair(m, vx[a] - vx[b], vy[a] - vy[b], dx, y[a] - y[b], half_dt);
-        out[k] = c;
+        let (dux, duy, dy) = (vx[a] - vx[b], vy[a] - vy[b], y[a] - y[b]);
         if DIFFUSION {
+            let (c, fw) = density_pair(m, dux, duy, dx, dy, half_dt);
+            out[k] = c;
             q[k] = diffusion::pair(coef, rho[a], rho[b], fw);
+        } else {
+            out[k] = density_pair(m, dux, duy, dx, dy, half_dt).0;
         }
     }
 }

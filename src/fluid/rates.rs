@@ -274,8 +274,6 @@ pub fn compute_density_rates(
     let mut none = vec![(); pairs.len()];
     let (x, y, vx, vy, mass) = (&p.x, &p.y, &p.vx, &p.vy, &p.mass);
     let (rho, inv_rho) = (&p.rho, &p.inv_rho);
-    let zero = |_: usize, d: &mut f64| *d = 0.0;
-    let isa = m.isa;
     let fields = Fields {
         x,
         y,
@@ -285,8 +283,28 @@ pub fn compute_density_rates(
         rho,
         inv_rho,
     };
-    let diffusion = m.diffusion > 0.0;
-    pairs.sweep_from(out, &mut none, zero, |band: &Band, w: &mut Window<f64>| {
+    if m.diffusion > 0.0 {
+        density_sweep::<true>(m, pairs, fields, length, half_dt, out, &mut none);
+    } else {
+        density_sweep::<false>(m, pairs, fields, length, half_dt, out, &mut none);
+    }
+}
+
+/// The sweep of [`compute_density_rates`], with or without the density diffusion.
+#[inline(always)]
+fn density_sweep<const DIFFUSION: bool>(
+    m: &FluidModel,
+    pairs: &PairBands,
+    fields: Fields,
+    length: f64,
+    half_dt: f64,
+    out: &mut [f64],
+    none: &mut [()],
+) {
+    let isa = m.isa;
+    let zero = |_: usize, d: &mut f64| *d = 0.0;
+    let (mass, inv_rho) = (fields.mass, fields.inv_rho);
+    pairs.sweep_from(out, none, zero, |band: &Band, w: &mut Window<f64>| {
         BUFFER.with_borrow_mut(|buf| {
             let (c, ci, q) = (&mut buf.c, &mut buf.ci, &mut buf.q);
             batch::density(isa, m, fields, band.pairs(), length, half_dt, c, q);
@@ -302,41 +320,73 @@ pub fn compute_density_rates(
                     ci,
                 );
             }
-            let partners = band.pairs().1;
-            // Cut to the pair count, so that the partner index's bounds check covers c's.
-            let c = &c[..partners.len()];
-            for a in band.start..band.end {
-                let ma = mass[a];
-                let mut d = 0.0;
-                if diffusion {
-                    // Eq. (9) plus δ-SPH: a gains V_b q_ab, b gains −V_a q_ab.
-                    let q = &q[..partners.len()];
-                    let va = ma * inv_rho[a];
-                    for k in band.pair_range(a) {
-                        let e = partners[k];
-                        let b = (e & INDEX) as usize;
-                        d += mass[b] * (c[k] + inv_rho[b] * q[k]);
-                        // SAFETY: e is one of this band's partner entries.
-                        unsafe { *w.partner_unchecked(e) += ma * c[k] - va * q[k] };
-                    }
-                } else {
-                    for k in band.pair_range(a) {
-                        let e = partners[k];
-                        d += mass[(e & INDEX) as usize] * c[k];
-                        // SAFETY: e is one of this band's partner entries.
-                        unsafe { *w.partner_unchecked(e) += ma * c[k] };
-                    }
-                }
-                if m.mirror.is_some() {
-                    // Images: Eq. (9) on a only.
-                    for k in band.image_range(a) {
-                        d += ci[k];
-                    }
-                }
-                w[a] += d;
-            }
+            let sums = DensitySums {
+                mass,
+                inv_rho,
+                c,
+                q,
+                ci,
+            };
+            sums.gather::<DIFFUSION>(band, w, m.mirror.is_some())
         })
     });
+}
+
+/// A band's density-pass pair values ([`batch::density`], [`batch::density_images`]) and the
+/// fields their sums read.
+struct DensitySums<'a> {
+    mass: &'a [f64],
+    inv_rho: &'a [f64],
+    /// Eq. (9) per pair, the density diffusion per pair, Eq. (9) per image.
+    c: &'a [f64],
+    q: &'a [f64],
+    ci: &'a [f64],
+}
+
+impl DensitySums<'_> {
+    /// Sums the pair values into dρ/dt of both particles of every pair (Eq. 9: a gains m_b c,
+    /// b gains m_a c; with `DIFFUSION` δ-SPH: a gains V_b q, b gains −V_a q) and the images'
+    /// into a alone.
+    #[inline(always)]
+    fn gather<const DIFFUSION: bool>(&self, band: &Band, w: &mut Window<f64>, images: bool) {
+        let (mass, inv_rho, ci) = (self.mass, self.inv_rho, self.ci);
+        let partners = band.pairs().1;
+        // Cut to the pair count, so that the partner index's bounds check covers c's.
+        let c = &self.c[..partners.len()];
+        let q = if DIFFUSION {
+            &self.q[..partners.len()]
+        } else {
+            &self.q[..0]
+        };
+        for a in band.start..band.end {
+            let ma = mass[a];
+            let mut d = 0.0;
+            if DIFFUSION {
+                let va = ma * inv_rho[a];
+                for k in band.pair_range(a) {
+                    let e = partners[k];
+                    let b = (e & INDEX) as usize;
+                    d += mass[b] * (c[k] + inv_rho[b] * q[k]);
+                    // SAFETY: e is one of this band's partner entries.
+                    unsafe { *w.partner_unchecked(e) += ma * c[k] - va * q[k] };
+                }
+            } else {
+                for k in band.pair_range(a) {
+                    let e = partners[k];
+                    d += mass[(e & INDEX) as usize] * c[k];
+                    // SAFETY: e is one of this band's partner entries.
+                    unsafe { *w.partner_unchecked(e) += ma * c[k] };
+                }
+            }
+            if images {
+                // Images: Eq. (9) on a only.
+                for k in band.image_range(a) {
+                    d += ci[k];
+                }
+            }
+            w[a] += d;
+        }
+    }
 }
 
 /// One band's pair values of the batch loops ([`batch`]), per thread: grown to the largest

@@ -15,22 +15,14 @@
 //! and density are carried unchanged (the shift per step is ≈ A·|u|Δt·|h∇C| ≲ 1e-3 h, so the
 //! Taylor corrections of Lind et al. are below the step's own error).
 
+use super::rates::wall_y;
 use super::FluidModel;
-use crate::boundary::walls::MirrorWalls;
 use crate::neighbors::min_image;
-use crate::neighbors::pairs::{Band, PairBands, Window, IMAGE_TOP, INDEX};
+use crate::neighbors::pairs::{Band, PairBands, Window, INDEX};
 use crate::particles::Particles;
 
 /// The largest shift per step, as a fraction of h.
 pub const MAX_STEP_OVER_H: f64 = 0.05;
-
-fn wall_y(code: u32, w: &MirrorWalls) -> f64 {
-    if code & IMAGE_TOP != 0 {
-        w.height
-    } else {
-        0.0
-    }
-}
 
 /// ∇C_a = Σ_b V_b ∇_a W_ab [1/m] of every particle into `out` (over the pair list, with the
 /// mirror images of the walls); `length` is the period in x [m].

@@ -407,6 +407,15 @@ pub fn compare(dir: &Path, tol: Option<Tolerances>) -> Result<ChannelReport, Ana
     })
 }
 
+/// "pass" or "FAIL" for a checked row, nothing for one not held to a tolerance.
+fn verdict(checked: bool, passed: bool) -> &'static str {
+    match (checked, passed) {
+        (false, _) => "",
+        (true, true) => "pass",
+        (true, false) => "FAIL",
+    }
+}
+
 /// The report as text: the wall-force table, the profile table, the verdict.
 pub fn table(r: &ChannelReport) -> String {
     use std::fmt::Write;
@@ -438,11 +447,7 @@ pub fn table(r: &ChannelReport) -> String {
             100.0 * c.rel_error,
             c.u_mean,
             c.u_mean_exact,
-            match (c.checked, c.passed) {
-                (false, _) => "",
-                (true, true) => "pass",
-                (true, false) => "FAIL",
-            }
+            verdict(c.checked, c.passed)
         );
     }
     let _ = writeln!(
@@ -478,11 +483,7 @@ pub fn table(r: &ChannelReport) -> String {
             p.first_u_exact,
             p.v_rms_wall,
             p.v_rms_core,
-            match (p.checked, p.passed) {
-                (false, _) => "",
-                (true, true) => "pass",
-                (true, false) => "FAIL",
-            }
+            verdict(p.checked, p.passed)
         );
     }
     let _ = writeln!(

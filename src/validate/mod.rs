@@ -3,6 +3,11 @@
 //! solution (physics.md §3(c)):
 //!
 //! u(y,t) = F y(L−y)/(2ν) − Σ_{n≥0} 4FL²/(νπ³(2n+1)³) sin((2n+1)πy/L) exp(−(2n+1)²π²νt/L²).
+//!
+//! [`channel`]: the paper's channel started from rest against the exact start-up solution
+//! (`fibersph validate channel`); [`timestep`]: the time-step study.
+
+pub mod channel;
 
 use crate::case::Case;
 use crate::particles::Kind;
@@ -228,8 +233,6 @@ mod elastica_tests {
 /// dt = "auto", with a smaller acoustic number, and with the paper's fixed dt, each compared
 /// with the auto run; beside them the auto run with the fiber moved by a billionth of a metre,
 /// whose difference from the auto run is the run-to-run scatter of the (unsteady) flow itself.
-pub mod channel;
-
 pub mod timestep {
     use crate::analysis::{AnalysisError, Table};
 

@@ -1,0 +1,36 @@
+#!/usr/bin/env python3
+"""The momentum budget of a channel run with a fiber (docs/fluid-fidelity.md).
+
+Usage: momentum_budget.py RUN_DIR CHANNEL_JSON
+
+RUN_DIR: a run of a paper case (its series.csv); CHANNEL_JSON: the channel.json of a
+`fibersph validate channel` run of the same channel without the fiber (its exact wall force,
+every 0.05 s). Prints the fiber drag and the wall force at u_mean = 0.5, 1.0, 1.5 m/s, and
+at the caption times of Fig. 13 u_mean against the caption and the impulses to then, with
+the u_mean the walls took beyond the laminar no-fiber channel. Standard library only."""
+import bisect, csv, json, sys
+d = sys.argv[1]
+rows = list(csv.DictReader(open(d + '/series.csv')))
+col = lambda name: [float(r[k]) if r[k] else float('nan') for r in rows for k in r if k.startswith(name + ' [')]
+t, u, dr, wf = col('t'), col('u_mean'), col('drag_x'), col('wall_force_x')
+# The exact wall force from channel.json (every 0.05 s), interpolated linearly.
+ch = json.load(open(sys.argv[2]))
+ts = [0.0] + [c['t'] for c in ch['wall_force']]; ex = [0.0] + [c['exact'] for c in ch['wall_force']]
+
+def exact(tt):
+    i = min(max(bisect.bisect_left(ts, tt), 1), len(ts) - 1)
+    return ex[i-1] + (ex[i] - ex[i-1]) * (tt - ts[i-1]) / (ts[i] - ts[i-1])
+for target in [0.5, 1.0, 1.5]:
+    i = next((k for k in range(len(u)) if u[k] >= target), None)
+    if i is None: continue
+    lo, hi = max(i - 10, 1), min(i + 10, len(t) - 1)   # +-10 ms means
+    m = lambda c: sum(c[lo:hi]) / (hi - lo)
+    print('u_mean %.1f at t %.3f: fiber drag %.1f N/m, walls %.2f N/m (laminar no-fiber at that t: %.2f)' % (target, t[i], m(dr), m(wf), exact(t[i])))
+for tc, cap in [(0.1, 0.091), (0.3, 0.335), (0.5, 0.616), (1.0, 1.403)]:
+    i = min(range(len(t)), key=lambda k: abs(t[k] - tc))
+    if abs(t[i] - tc) > 1e-3: continue
+    wi = sum(wf[k] * (t[k] - t[k-1]) for k in range(1, i + 1))
+    we = sum(exact(t[k]) * (t[k] - t[k-1]) for k in range(1, i + 1))
+    di = sum(dr[k] * (t[k] - t[k-1]) for k in range(1, i + 1))
+    # 36 kg per m: the fluid of the paper's 0.4 m x 0.09 m channel at 1000 kg/m^3.
+    print('t %.1f: u_mean %.4f (caption %.3f, %+.1f %%); impulses: fiber %.2f, walls %.3f (laminar %.3f) N s/m; wall excess = %.4f m/s of u_mean' % (tc, u[i], cap, 100 * (u[i] / cap - 1), di, wi, we, (wi - we) / 36.0))
