@@ -181,7 +181,7 @@ pub struct Simulation {
     scratch: PermuteScratch,
     wall_buf: Vec<walls::WallState>,
     /// The concentration gradient of the particle shifting (scratch).
-    shift_buf: Vec<[f64; 2]>,
+    shift_buf: Vec<crate::fluid::shifting::Gradients>,
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
     pairs: PairBands,
@@ -826,7 +826,7 @@ impl Simulation {
     fn shift_particles(&mut self, dt: f64) {
         use crate::fluid::shifting;
         let length = self.case.domain.length;
-        shifting::concentration_gradient(
+        shifting::gradients(
             &self.model,
             &self.pairs,
             &self.particles,
@@ -837,18 +837,32 @@ impl Simulation {
         let height = self.case.domain.height;
         let grad = &self.shift_buf;
         let p = &mut self.particles;
-        (&mut p.x, &mut p.y, &p.vx, &p.vy, &p.kind)
+        (
+            &mut p.x,
+            &mut p.y,
+            &mut p.vx,
+            &mut p.vy,
+            &mut p.rho,
+            &mut p.inv_rho,
+            &p.kind,
+        )
             .into_par_iter()
             .enumerate()
             .with_min_len(CHUNK)
-            .for_each(|(i, (x, y, vx, vy, kind))| {
+            .for_each(|(i, (x, y, vx, vy, rho, inv_rho, kind))| {
                 if *kind != Kind::Fluid {
                     return;
                 }
-                let [sx, sy] = shifting::shift(a, h, vx.hypot(*vy), dt, grad[i]);
+                let g = &grad[i];
+                let [sx, sy] = shifting::shift(a, h, vx.hypot(*vy), dt, [g[0], g[1]]);
                 *x = wrap(*x + sx, length);
                 // A shift never takes a particle through a wall.
                 *y = (*y + sy).clamp(1e-9 * height, height * (1.0 - 1e-9));
+                // The fields at the new position, to first order.
+                *rho += sx * g[2] + sy * g[3];
+                *inv_rho = 1.0 / *rho;
+                *vx += sx * g[4] + sy * g[5];
+                *vy += sx * g[6] + sy * g[7];
             });
     }
 

@@ -11,9 +11,9 @@
 //! paper's scheme; A = 2 in Skillen et al.). The step is capped at 0.05 h per step. The sum
 //! runs over every neighbour (fluid, fiber and wall particles, so a fluid particle is not
 //! pushed into a fiber or a wall) and, at mirror walls, over the mirror images, which makes a
-//! particle's neighbourhood complete at the wall. Only fluid particles move; their velocity
-//! and density are carried unchanged (the shift per step is ≈ A·|u|Δt·|h∇C| ≲ 1e-3 h, so the
-//! Taylor corrections of Lind et al. are below the step's own error).
+//! particle's neighbourhood complete at the wall. Only fluid particles move, and their density
+//! and velocity are corrected to the new position to first order, as in Lind et al.:
+//! ρ += δr·∇ρ, u += δr·∇u (the SPH gradients Σ_b V_b (φ_b − φ_a) ∇_a W_ab).
 
 use super::rates::wall_y;
 use super::FluidModel;
@@ -24,24 +24,44 @@ use crate::particles::Particles;
 /// The largest shift per step, as a fraction of h.
 pub const MAX_STEP_OVER_H: f64 = 0.05;
 
-/// ∇C_a = Σ_b V_b ∇_a W_ab [1/m] of every particle into `out` (over the pair list, with the
-/// mirror images of the walls); `length` is the period in x [m].
-pub fn concentration_gradient(
+/// The gradients the shifting needs, per particle: ∇C [1/m], ∇ρ [kg/m⁴] and ∇u (∂u/∂x, ∂u/∂y,
+/// ∂v/∂x, ∂v/∂y) [1/s].
+pub type Gradients = [f64; 8];
+
+/// ∇C_a = Σ_b V_b ∇_a W_ab, ∇ρ_a = Σ_b V_b (ρ_b − ρ_a) ∇_a W_ab and ∇u_a = Σ_b V_b (u_b − u_a)
+/// ⊗ ∇_a W_ab of every particle into `out` (over the pair list, with the mirror images of the
+/// walls: an image has its particle's density and the no-slip velocity −u); `length` is the
+/// period in x [m].
+pub fn gradients(
     m: &FluidModel,
     pairs: &PairBands,
     p: &Particles,
     length: f64,
-    out: &mut Vec<[f64; 2]>,
+    out: &mut Vec<Gradients>,
 ) {
     out.clear();
-    out.resize(p.len(), [0.0; 2]);
+    out.resize(p.len(), [0.0; 8]);
     let mut none = vec![(); pairs.len()];
-    let (x, y) = (&p.x, &p.y);
+    let (x, y, rho, vx, vy) = (&p.x, &p.y, &p.rho, &p.vx, &p.vy);
     let volume = |i: usize| p.mass[i] * p.inv_rho[i];
     let support = m.kernel.support();
-    pairs.sweep(out, &mut none, |band: &Band, w: &mut Window<[f64; 2]>| {
+    // The pair's terms for a (with the partner's volume) from ∇_a W = (gx, gy) and the
+    // differences partner − a of ρ, u, v.
+    let terms = |v: f64, gx: f64, gy: f64, dr: f64, du: f64, dv: f64| -> Gradients {
+        [
+            v * gx,
+            v * gy,
+            v * dr * gx,
+            v * dr * gy,
+            v * du * gx,
+            v * du * gy,
+            v * dv * gx,
+            v * dv * gy,
+        ]
+    };
+    pairs.sweep(out, &mut none, |band: &Band, w: &mut Window<Gradients>| {
         for a in band.start..band.end {
-            let mut acc = [0.0; 2];
+            let mut acc = [0.0; 8];
             let va = volume(a);
             for &e in band.partners(a) {
                 let b = (e & INDEX) as usize;
@@ -51,14 +71,22 @@ pub fn concentration_gradient(
                 if r >= support || r == 0.0 {
                     continue;
                 }
-                // ∇_a W_ab = f r_ab; ∇_b W_ba = −f r_ab.
+                // ∇_a W_ab = f r_ab; ∇_b W_ba = −f r_ab; the differences change sign too,
+                // so b's difference terms have a's sign and its ∇C term the opposite.
                 let f = m.kernel.dw_dr(r) / r;
-                let vb = volume(b);
-                acc[0] += vb * f * dx;
-                acc[1] += vb * f * dy;
+                let (gx, gy) = (f * dx, f * dy);
+                let (dr, du, dv) = (rho[b] - rho[a], vx[b] - vx[a], vy[b] - vy[a]);
+                let ta = terms(volume(b), gx, gy, dr, du, dv);
+                let tb = terms(va, gx, gy, dr, du, dv);
                 let rb = &mut w[b];
-                rb[0] -= va * f * dx;
-                rb[1] -= va * f * dy;
+                rb[0] -= tb[0];
+                rb[1] -= tb[1];
+                for k in 2..8 {
+                    rb[k] += tb[k];
+                }
+                for k in 0..8 {
+                    acc[k] += ta[k];
+                }
             }
             if let Some(walls) = &m.mirror {
                 for &e in band.images(a) {
@@ -70,13 +98,17 @@ pub fn concentration_gradient(
                         continue;
                     }
                     let f = m.kernel.dw_dr(r) / r;
-                    acc[0] += volume(b) * f * dx;
-                    acc[1] += volume(b) * f * dy;
+                    let (dr, du, dv) = (rho[b] - rho[a], -vx[b] - vx[a], -vy[b] - vy[a]);
+                    let t = terms(volume(b), f * dx, f * dy, dr, du, dv);
+                    for k in 0..8 {
+                        acc[k] += t[k];
+                    }
                 }
             }
             let ra = &mut w[a];
-            ra[0] += acc[0];
-            ra[1] += acc[1];
+            for k in 0..8 {
+                ra[k] += acc[k];
+            }
         }
     });
 }
