@@ -948,6 +948,22 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
     }
 }
 
+/// Whether `dir` holds a run of a case other than `case` (compared as cases: keys added since,
+/// at their defaults, do not count); says so on stderr.
+fn holds_another_case(dir: &Path, case: &case::Case) -> bool {
+    let Ok(old) = std::fs::read_to_string(dir.join("case.toml")) else {
+        return false;
+    };
+    let same = case::parse(&old, "case.toml", &[]).is_ok_and(|c| c == *case);
+    if !same {
+        eprintln!(
+            "error: {} holds a run of another case; choose another --out or remove it",
+            dir.display()
+        );
+    }
+    !same
+}
+
 /// `fibersph validate channel`: runs (or takes) the channel without a fiber and compares it
 /// with the exact start-up solution ([`fibersph::validate::channel`]).
 fn cmd_validate_channel(
@@ -983,15 +999,8 @@ fn cmd_validate_channel(
             if !case.fiber.is_empty() {
                 anyhow::bail!("the channel validation runs without a fiber");
             }
-            if let Ok(old) = std::fs::read_to_string(out.join("case.toml")) {
-                let same = case::parse(&old, "case.toml", &[]).is_ok_and(|c| c == case);
-                if !same {
-                    eprintln!(
-                        "error: {} holds a run of another case; choose another --out or remove it",
-                        out.display()
-                    );
-                    return Ok(2);
-                }
+            if holds_another_case(out, &case) {
+                return Ok(2);
             }
             let interrupt = interrupt_flag();
             if let StudyCase::Stopped(code) =
@@ -1002,19 +1011,13 @@ fn cmd_validate_channel(
             out.to_path_buf()
         }
     };
-    let probe = load(&dir.join("case.toml").to_string_lossy(), &[])?.case;
-    let t_end = fibersph::analysis::Table::read(&dir.join("series.csv"))?
-        .col("t")?
-        .last()
-        .copied()
-        .unwrap_or(0.0);
-    let mut tol = Tolerances::defaults(probe.domain.dx, t_end);
-    tol.wall_force = tolerance;
-    tol.profile = profile_tolerance;
-    if let Some(t) = check_from {
-        tol.wall_force_from = t;
-    }
-    let rep = compare(&dir, Some(tol))?;
+    let rep = compare(&dir, |tol: &mut Tolerances| {
+        tol.wall_force = tolerance;
+        tol.profile = profile_tolerance;
+        if let Some(t) = check_from {
+            tol.wall_force_from = t;
+        }
+    })?;
     print!("{}", fibersph::validate::channel::table(&rep));
     let json = dir.join("channel.json");
     fibersph::output::write_atomic(&json, serde_json::to_string_pretty(&rep)?.as_bytes())
@@ -1156,16 +1159,8 @@ fn cmd_validate_timestep(
     let interrupt = interrupt_flag();
     for (name, case) in &variants {
         let dir = out.join(name);
-        if let Ok(old) = std::fs::read_to_string(dir.join("case.toml")) {
-            // Compared as cases (keys added since, at their defaults, do not count).
-            let same = case::parse(&old, name, &[]).is_ok_and(|c| c == *case);
-            if !same {
-                eprintln!(
-                    "error: {} holds a run of another case; choose another --out or remove it",
-                    dir.display()
-                );
-                return Ok(2);
-            }
+        if holds_another_case(&dir, case) {
+            return Ok(2);
         }
         if let StudyCase::Stopped(code) =
             study_case(name, &dir, threads, &interrupt, || Ok(case.clone()))?

@@ -64,7 +64,7 @@ pub struct Sample {
 /// (y, v_y) of a particle reflected back into [0, `height`] if it has left it through a
 /// wall (unchanged inside; a NaN is left to the guards).
 #[inline(always)]
-pub fn mirror_reflect(y: f64, vy: f64, height: f64) -> (f64, f64) {
+pub fn reflect_at_walls(y: f64, vy: f64, height: f64) -> (f64, f64) {
     if y < 0.0 {
         (-y, -vy)
     } else if y > height {
@@ -180,7 +180,7 @@ pub struct Simulation {
     dtc: DtControl,
     scratch: PermuteScratch,
     wall_buf: Vec<walls::WallState>,
-    /// The concentration gradient of the particle shifting (scratch).
+    /// The gradients of the particle shifting (scratch).
     shift_buf: Vec<crate::fluid::shifting::Gradients>,
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
@@ -614,13 +614,13 @@ impl Simulation {
         let length = self.case.domain.length;
         let (rho0, c2) = (self.model.rho0, self.model.c2);
         let chunk = CHUNK;
-        // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
-        //    pair list was built.
         // The walls at y = 0 and H are impermeable: a fluid particle that the drift takes
         // through one is reflected back (position and normal velocity). With mirror walls a
         // wall is a symmetry plane of the particle set, and the reflected particle is the
         // image that would have entered.
         let reflect = self.case.fluid.enabled.then_some(self.case.domain.height);
+        // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
+        //    pair list was built.
         let moved = {
             let p = &mut self.particles;
             let (x0, y0) = self.pairs.origin();
@@ -651,7 +651,7 @@ impl Simulation {
                         ys[k] += dt * vys[k];
                         if let Some(height) = reflect {
                             if kinds[k] == Kind::Fluid {
-                                (ys[k], vys[k]) = mirror_reflect(ys[k], vys[k], height);
+                                (ys[k], vys[k]) = reflect_at_walls(ys[k], vys[k], height);
                             }
                         }
                         if listed {
@@ -822,7 +822,8 @@ impl Simulation {
     }
 
     /// Moves the fluid particles by the shifting of [`crate::fluid::shifting`] for a step of
-    /// `dt` [s] (positions only; the pair list's skin check sees the move at the next drift).
+    /// `dt` [s], their density and velocity corrected to the new position (the pair list's
+    /// skin check sees the move at the next drift).
     fn shift_particles(&mut self, dt: f64) {
         use crate::fluid::shifting;
         let length = self.case.domain.length;
@@ -939,28 +940,28 @@ impl Simulation {
 
 #[cfg(test)]
 mod tests {
-    use super::mirror_reflect;
+    use super::reflect_at_walls;
 
     #[test]
-    fn mirror_walls_reflect_a_crossing_particle() {
+    fn walls_reflect_a_crossing_particle() {
         let h = 0.09;
         assert_eq!(
-            mirror_reflect(0.01, -1.0, h),
+            reflect_at_walls(0.01, -1.0, h),
             (0.01, -1.0),
             "inside: unchanged"
         );
         assert_eq!(
-            mirror_reflect(-1e-7, -2.0, h),
+            reflect_at_walls(-1e-7, -2.0, h),
             (1e-7, 2.0),
             "through the bottom"
         );
-        let (y, v) = mirror_reflect(h + 1e-6, 0.5, h);
+        let (y, v) = reflect_at_walls(h + 1e-6, 0.5, h);
         assert!(
             (y - (h - 1e-6)).abs() < 1e-15 && v == -0.5,
             "through the top"
         );
         assert!(
-            mirror_reflect(f64::NAN, 1.0, h).0.is_nan(),
+            reflect_at_walls(f64::NAN, 1.0, h).0.is_nan(),
             "NaN left to the guards"
         );
     }

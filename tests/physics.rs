@@ -446,7 +446,7 @@ fn channel_startup_matches_exact_solution_when_resolved() {
     for cohesion in [false, true] {
         let dir = tmpdir(&format!("channel-startup-{cohesion}"));
         run::run(&set(cohesion), &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
-        let rep = compare(&dir, Some(tol())).unwrap();
+        let rep = compare(&dir, |t| *t = tol()).unwrap();
         assert_eq!(rep.wall_force.len(), 5, "a check every 0.05 s to 0.25 s");
         assert_eq!(rep.profiles.iter().filter(|p| p.checked).count(), 1);
         worst.push((rep.passed, rep.wall_force_worst, rep.profiles[0].rms_rel));
@@ -457,7 +457,7 @@ fn channel_startup_matches_exact_solution_when_resolved() {
             let wrong = text.replace("viscosity = 0.1", "viscosity = 0.12");
             assert_ne!(wrong, text, "the case file names the viscosity");
             std::fs::write(dir.join("case.toml"), wrong).unwrap();
-            let rep = compare(&dir, Some(tol())).unwrap();
+            let rep = compare(&dir, |t| *t = tol()).unwrap();
             assert!(!rep.passed, "a 20 % viscosity error goes unnoticed");
         }
         std::fs::remove_dir_all(&dir).unwrap();

@@ -243,8 +243,12 @@ pub const EVERY: f64 = 0.05;
 pub const NEAR_WALL: f64 = 8e-3;
 
 /// Compares the run in `dir` (its `case.toml`, `series.csv` and `profile.csv`) with the exact
-/// start-up solution. `tol` gives the tolerances (None: [`Tolerances::defaults`]).
-pub fn compare(dir: &Path, tol: Option<Tolerances>) -> Result<ChannelReport, AnalysisError> {
+/// start-up solution, held to [`Tolerances::defaults`] for the run's dx and end as `adjust`
+/// changes them.
+pub fn compare(
+    dir: &Path,
+    adjust: impl FnOnce(&mut Tolerances),
+) -> Result<ChannelReport, AnalysisError> {
     let case_path = dir.join("case.toml");
     let text = std::fs::read_to_string(&case_path)
         .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?;
@@ -263,7 +267,8 @@ pub fn compare(dir: &Path, tol: Option<Tolerances>) -> Result<ChannelReport, Ana
         series.col("u_mean")?,
     );
     let t_last = t.last().copied().unwrap_or(0.0);
-    let tol = tol.unwrap_or_else(|| Tolerances::defaults(case.domain.dx, t_last));
+    let mut tol = Tolerances::defaults(case.domain.dx, t_last);
+    adjust(&mut tol);
     let flow = StartupFlow::of_case(&case);
     let mu = case.fluid.viscosity;
     let lx = case.domain.length;
