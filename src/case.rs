@@ -336,6 +336,17 @@ pub struct Fluid {
     /// Range [0, 10].
     #[serde(default)]
     pub shifting: f64,
+    /// Background pressure p_b of the transport-velocity correction (Adami, Hu & Adams 2013)
+    /// [Pa]: fluid particles move by −2 p_b Δt²/ρ ∇C after every step, which keeps them
+    /// ordered without entering the momentum; 0 = off (the paper's scheme). Default 0. Range
+    /// [0, 10 ρ0 c²]; ρ0 c² (1e7 Pa in the paper's channel) is Adami et al.'s value.
+    #[serde(default)]
+    pub background_pressure: f64,
+    /// Rescale the densities after every step so that the particles' volumes m/ρ fill the
+    /// domain (a closed, periodic channel with mirror walls): the mean pressure cannot drift
+    /// [-]. Default false (the paper's scheme).
+    #[serde(default)]
+    pub volume_correction: bool,
 }
 
 /// Solid walls at y = 0 and y = height.
@@ -614,6 +625,8 @@ impl Default for Fluid {
             sound_speed: d_c(),
             density_diffusion: 0.0,
             shifting: 0.0,
+            background_pressure: 0.0,
+            volume_correction: false,
         }
     }
 }
@@ -912,6 +925,24 @@ impl Case {
                 "fluid.shifting",
                 f.shifting,
                 "allowed range [0, 10] (A of the particle shifting; 2 is usual, 0 switches it off)",
+            ));
+        }
+        let pb_max = 10.0 * f.density * f.sound_speed * f.sound_speed;
+        if !(0.0..=pb_max).contains(&f.background_pressure) {
+            return Err(c.fail(
+                "fluid.background_pressure",
+                f.background_pressure,
+                format!(
+                    "allowed range [0, {pb_max:e}] Pa (10 ρ0 c²; ρ0 c² = {:e} is usual, 0 switches it off)",
+                    0.1 * pb_max
+                ),
+            ));
+        }
+        if f.volume_correction && self.walls.model != WallModel::Mirror {
+            return Err(c.fail(
+                "fluid.volume_correction",
+                f.volume_correction,
+                "allowed only with walls.model = \"mirror\" (the particles' volumes then fill length × height)",
             ));
         }
         let min_rows = 3u32.max((2.0 * d.h_over_dx - 1e-9).ceil() as u32);

@@ -182,6 +182,8 @@ pub struct Simulation {
     wall_buf: Vec<walls::WallState>,
     /// The gradients of the particle shifting (scratch).
     shift_buf: Vec<crate::fluid::shifting::Gradients>,
+    /// The volumes of the storage chunks of the volume correction (scratch).
+    volume_buf: Vec<f64>,
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
     pairs: PairBands,
@@ -286,6 +288,7 @@ impl Simulation {
             scratch: PermuteScratch::default(),
             wall_buf: Vec::new(),
             shift_buf: Vec::new(),
+            volume_buf: Vec::new(),
             rates: Vec::new(),
             density_rates: Vec::new(),
             pairs,
@@ -727,6 +730,9 @@ impl Simulation {
                     }
                 });
         }
+        if self.case.fluid.volume_correction {
+            self.correct_volume();
+        }
         // 3. Walls and accelerations a^{n+1} at (x^{n+1}, ρ^{n+1}, v*, t^{n+1}).
         let g = self.body_force(self.t);
         lap(&mut t0, &mut self.times.integrate);
@@ -809,7 +815,8 @@ impl Simulation {
             return Err(self.divergence(i, breach));
         }
         // 5. Particle shifting (an option; off in the paper's scheme).
-        if self.case.fluid.enabled && self.case.fluid.shifting > 0.0 {
+        let f = &self.case.fluid;
+        if f.enabled && (f.shifting > 0.0 || f.background_pressure > 0.0) {
             self.shift_particles(dt);
         }
         (self.dt, self.dt_limit) = self.dtc.next(v2.sqrt(), a2.sqrt());
@@ -819,6 +826,60 @@ impl Simulation {
         }
         lap(&mut t0, &mut self.times.integrate);
         Ok(())
+    }
+
+    /// Rescales the densities of the SPH particles (fluid and fiber) by one factor so that
+    /// their volumes Σ m/ρ fill the channel, length × height (case key
+    /// `fluid.volume_correction`; mirror walls only), and updates their pressures (Eq. 11). In
+    /// a closed, periodic channel the volume is fixed, so this removes only the drift of the
+    /// mean density (and so of the mean pressure) that the continuity equation and the
+    /// shifting leave; the density differences, and so the pressure gradients, are kept.
+    /// The sum runs over fixed chunks in storage order: the same on any number of threads.
+    fn correct_volume(&mut self) {
+        let area = self.case.domain.length * self.case.domain.height;
+        let (rho0, c2) = (self.model.rho0, self.model.c2);
+        let p = &mut self.particles;
+        (
+            p.mass.par_chunks(CHUNK),
+            p.rho.par_chunks(CHUNK),
+            p.kind.par_chunks(CHUNK),
+        )
+            .into_par_iter()
+            .map(|(m, r, k)| {
+                let mut v = 0.0;
+                for i in 0..m.len() {
+                    if k[i] != Kind::Wall {
+                        v += m[i] / r[i];
+                    }
+                }
+                v
+            })
+            .collect_into_vec(&mut self.volume_buf);
+        let volume: f64 = self.volume_buf.iter().sum();
+        // A diverged particle (NaN) is left to the guards.
+        if volume.is_nan() || volume <= 0.0 {
+            return;
+        }
+        let k = volume / area;
+        (
+            p.rho.par_chunks_mut(CHUNK),
+            p.p.par_chunks_mut(CHUNK),
+            p.inv_rho.par_chunks_mut(CHUNK),
+            p.p_over_rho2.par_chunks_mut(CHUNK),
+            p.kind.par_chunks(CHUNK),
+        )
+            .into_par_iter()
+            .for_each(|(rho, pp, irho, por2, kind)| {
+                for i in 0..rho.len() {
+                    if kind[i] == Kind::Wall {
+                        continue;
+                    }
+                    rho[i] *= k;
+                    pp[i] = eos::pressure(rho[i], rho0, c2);
+                    irho[i] = 1.0 / rho[i];
+                    por2[i] = pp[i] * irho[i] * irho[i];
+                }
+            });
     }
 
     /// Moves the fluid particles by the shifting of [`crate::fluid::shifting`] for a step of
@@ -834,7 +895,11 @@ impl Simulation {
             length,
             &mut self.shift_buf,
         );
-        let (a, h) = (self.case.fluid.shifting, self.case.h());
+        let (a, pb, h) = (
+            self.case.fluid.shifting,
+            self.case.fluid.background_pressure,
+            self.case.h(),
+        );
         let height = self.case.domain.height;
         let grad = &self.shift_buf;
         let p = &mut self.particles;
@@ -855,15 +920,18 @@ impl Simulation {
                     return;
                 }
                 let g = &grad[i];
-                let [sx, sy] = shifting::shift(a, h, vx.hypot(*vy), dt, [g[0], g[1]]);
+                let speed = vx.hypot(*vy);
+                let ([sx, sy], fa) = shifting::shift(a, pb, h, speed, *rho, dt, [g[0], g[1]]);
                 *x = wrap(*x + sx, length);
                 // A shift never takes a particle through a wall.
                 *y = (*y + sy).clamp(1e-9 * height, height * (1.0 - 1e-9));
                 // The fields at the new position, to first order.
                 *rho += sx * g[2] + sy * g[3];
                 *inv_rho = 1.0 / *rho;
-                *vx += sx * g[4] + sy * g[5];
-                *vy += sx * g[6] + sy * g[7];
+                // The velocity follows the Skillen part of the shift only.
+                let (ux, uy) = (fa * sx, fa * sy);
+                *vx += ux * g[4] + uy * g[5];
+                *vy += ux * g[6] + uy * g[7];
             });
     }
 

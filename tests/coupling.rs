@@ -128,17 +128,29 @@ fn pair_list_stays_complete_in_fast_flow() {
 /// (the batch form of `fluid::batch` is the scalar code lane by lane): a fiber in a fast flow
 /// with mirror and with particle walls, 300 steps; and the fluid alone with one fluid particle
 /// a little heavier, so that the batch loop reads every particle's mass (no
-/// `FluidModel::fluid_mass`); and with the density diffusion and the particle shifting on.
+/// `FluidModel::fluid_mass`); and with the density diffusion, the particle shifting, the
+/// background-pressure shift and (mirror walls) the volume correction on.
 #[test]
 fn pair_loops_do_not_depend_on_the_instruction_set() {
     use fibersph::fluid::batch::Isa;
     use fibersph::sim::Simulation;
-    let options: &[&str] = &["fluid.density_diffusion=0.1", "fluid.shifting=2"];
+    // The volume correction needs mirror walls.
+    let options: &[&str] = &[
+        "fluid.density_diffusion=0.1",
+        "fluid.shifting=2",
+        "fluid.background_pressure=1e7",
+    ];
+    let mirror_options: &[&str] = &[
+        "fluid.density_diffusion=0.1",
+        "fluid.shifting=2",
+        "fluid.background_pressure=1e7",
+        "fluid.volume_correction=true",
+    ];
     for (walls, uniform, set) in [
         ("mirror", true, &[][..]),
         ("particles", true, &[][..]),
         ("particles", false, &[][..]),
-        ("mirror", true, options),
+        ("mirror", true, mirror_options),
         ("particles", false, options),
     ] {
         let case = fast_flow_case(walls, set);

@@ -15,6 +15,8 @@ const KEYS: &[&str] = &[
     "fluid.sound_speed",
     "fluid.density_diffusion",
     "fluid.shifting",
+    "fluid.background_pressure",
+    "fluid.volume_correction",
     "walls.model",
     "walls.rows",
     "cohesion.enabled",

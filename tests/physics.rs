@@ -157,36 +157,45 @@ fn pair_forces_conserve_momentum() {
     );
 }
 
-/// `series.csv` of a short channel run is identical with 1 and 2 threads.
+/// `series.csv` of a short channel run is identical with 1 and 2 threads; also with the
+/// background-pressure shift and the volume correction on (its volume sum runs over fixed
+/// chunks: 3 of them here).
 #[test]
 fn results_do_not_depend_on_thread_count() {
-    let case = builtin(
-        "channel",
+    for options in [
+        &[][..],
         &[
+            "fluid.background_pressure=1e7",
+            "fluid.volume_correction=true",
+        ][..],
+    ] {
+        let mut set = vec![
             "domain.length=0.1",
             "domain.dx=2e-3",
             "time.t_end=0.01",
             "output.sample_every=5e-4",
-        ],
-    );
-    let mut out = Vec::new();
-    for threads in [1, 2] {
-        let dir = tmpdir(&format!("threads{threads}"));
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            run::run(&case, &RunConfig::new(dir.clone(), threads), &mut |_| {}).unwrap()
-        });
-        out.push(std::fs::read(dir.join("series.csv")).unwrap());
-        std::fs::remove_dir_all(&dir).unwrap();
+        ];
+        set.extend_from_slice(options);
+        let case = builtin("channel", &set);
+        let mut out = Vec::new();
+        for threads in [1, 2] {
+            let dir = tmpdir(&format!("threads{threads}-{}", options.len()));
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                run::run(&case, &RunConfig::new(dir.clone(), threads), &mut |_| {}).unwrap()
+            });
+            out.push(std::fs::read(dir.join("series.csv")).unwrap());
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        assert!(out[0].len() > 1000);
+        assert!(
+            out[0] == out[1],
+            "series.csv differs between 1 and 2 threads ({options:?})"
+        );
     }
-    assert!(out[0].len() > 1000);
-    assert!(
-        out[0] == out[1],
-        "series.csv differs between 1 and 2 threads"
-    );
 }
 
 /// The body-force ramp drives the channel as u = ∫g dt less a small wall friction, the wall
@@ -403,6 +412,64 @@ fn vorticity_of_shear_and_rotation() {
             }
         }
         assert!(checked > 1000, "{checked}");
+    }
+}
+
+/// The paper's viscosity (μ = 0.004 Pa s) in a small channel (40 mm × 20 mm, dx = 2 mm,
+/// to t = 0.5 s): the particle rows lock under the paper's scheme, and the whole channel slides
+/// as a plug on its walls (docs/fluid-fidelity.md), so the profile misses the exact start-up
+/// solution by 16.3 % of the bulk speed (RMS) at 0.5 s. With the transport-velocity shift of
+/// a background pressure p_b = ρ0 c² and the volume correction both on, the rows slide and the
+/// profile is within 2.7 % at 0.25 s and 2.7 % at 0.5 s (reached; tolerance 4 %). Negative
+/// controls: either option alone leaves the rows locked (reached: background pressure only
+/// 8.2 / 14.9 %, volume correction only 10.6 / 16.0 %); each must be above 6 % at 0.5 s.
+/// The wall force is not held here: at dx = 2 mm the wall layer (√(νt) = 1.4 mm at 0.5 s) is
+/// thinner than a spacing.
+#[test]
+fn channel_rows_slide_with_background_pressure_and_volume_correction() {
+    use fibersph::validate::channel::compare;
+    let run_with = |tag: &str, options: &[&str]| {
+        let mut set = vec![
+            "domain.dx=2e-3",
+            "domain.length=0.04",
+            "domain.height=0.02",
+            "porous.enabled=false",
+            "time.t_end=0.5",
+            "output.vtk_every=0",
+            "output.profile_bins=10",
+        ];
+        set.extend_from_slice(options);
+        let dir = tmpdir(&format!("channel-rows-{tag}"));
+        run::run(
+            &builtin("channel", &set),
+            &RunConfig::new(dir.clone(), 1),
+            &mut |_| {},
+        )
+        .unwrap();
+        let rep = compare(&dir, |t| t.profile_times = vec![0.25, 0.5]).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let rms: Vec<f64> = rep
+            .profiles
+            .iter()
+            .filter(|p| p.checked)
+            .map(|p| p.rms_rel)
+            .collect();
+        assert_eq!(rms.len(), 2, "profiles at 0.25 and 0.5 s");
+        rms
+    };
+    let pb = "fluid.background_pressure=1e7";
+    let vc = "fluid.volume_correction=true";
+    let both = run_with("both", &[pb, vc]);
+    assert!(
+        both.iter().all(|&e| e < 0.04),
+        "both options: profile RMS {both:?}"
+    );
+    for (tag, option) in [("pb", pb), ("vc", vc)] {
+        let one = run_with(tag, &[option]);
+        assert!(
+            one[1] > 0.06,
+            "{option} alone: profile RMS {one:?}: the rows slide"
+        );
     }
 }
 

@@ -1,19 +1,29 @@
-//! Particle shifting (Lind, Xu, Stansby & Rogers 2012, J. Comput. Phys. 231, 1499; in the
-//! velocity-scaled form of Skillen, Lind, Stansby & Rogers 2013, Comput. Methods Appl. Mech.
-//! Engrg. 265, 163): after every step each fluid particle is moved down the gradient of the
-//! particle concentration,
+//! Particle shifting: after every step each fluid particle is moved down the gradient of the
+//! particle concentration, ∇C_a = Σ_b V_b ∇_a W_ab (V_b = m_b/ρ_b), which is zero on a regular
+//! lattice and points towards the crowded side of a disordered neighbourhood, so the particles
+//! keep a near-regular arrangement under shear instead of the disorder that h = dx otherwise
+//! lets grow. Two strengths, both options (0 = off, the paper's scheme), which add:
 //!
-//! δr_a = −A h |u_a| Δt ∇C_a,   ∇C_a = Σ_b V_b ∇_a W_ab,   V_b = m_b/ρ_b,
+//! * δr_a = −A h |u_a| Δt ∇C_a (case key `fluid.shifting` = A): Lind, Xu, Stansby & Rogers
+//!   2012 (J. Comput. Phys. 231, 1499) in the velocity-scaled form of Skillen, Lind, Stansby &
+//!   Rogers 2013 (Comput. Methods Appl. Mech. Engrg. 265, 163); A = 2 there.
+//! * δr_a = −2 p_b Δt²/ρ_a ∇C_a (case key `fluid.background_pressure` = p_b [Pa]): the
+//!   background-pressure part of the transport velocity of Adami, Hu & Adams 2013 (J. Comput.
+//!   Phys. 241, 292), ũ_a − u_a = −(Δt p_b/m_a) Σ_b (V_a² + V_b²) ∇_a W_ab, over one step and
+//!   in its equal-volume form (V_a = V_b: Σ_b (V_a² + V_b²) ∇_a W_ab = 2 V_a ∇C_a). With p_b =
+//!   ρ0 c² (their value) and Δt at the acoustic limit it is ≈ −0.125 h² ∇C per step, some 20–500
+//!   times the Skillen shift at the paper's speeds, and it does not vanish where the flow is
+//!   slow. The momentum equation is not changed (the extra stress ρu(ũ − u) of Adami et al.
+//!   is left out).
 //!
-//! which is zero on a regular lattice and points towards the crowded side of a disordered
-//! neighbourhood, so the particles keep a near-regular arrangement under shear instead of
-//! the disorder that h = dx otherwise lets grow (case key `fluid.shifting` = A; 0 = off, the
-//! paper's scheme; A = 2 in Skillen et al.). The step is capped at 0.05 h per step. The sum
-//! runs over every neighbour (fluid, fiber and wall particles, so a fluid particle is not
-//! pushed into a fiber or a wall) and, at mirror walls, over the mirror images, which makes a
-//! particle's neighbourhood complete at the wall. Only fluid particles move, and their density
-//! and velocity are corrected to the new position to first order, as in Lind et al.:
-//! ρ += δr·∇ρ, u += δr·∇u (the SPH gradients Σ_b V_b (φ_b − φ_a) ∇_a W_ab).
+//! The step is capped at 0.05 h per step. The sum runs over every neighbour (fluid, fiber and
+//! wall particles, so a fluid particle is not pushed into a fiber or a wall) and, at mirror
+//! walls, over the mirror images, which makes a particle's neighbourhood complete at the wall.
+//! Only fluid particles move. Their density is corrected to the new position to first order,
+//! ρ += δr·∇ρ (the SPH gradient Σ_b V_b (ρ_b − ρ_a) ∇_a W_ab), and their velocity by the
+//! Skillen part of the shift only, u += δr_A·∇u, as in Lind et al.: corrected by the whole
+//! shift of the background pressure, the start-up channel's profile overshoots at the edge of
+//! the wall layer and the run diverges (docs/fluid-fidelity.md).
 
 use super::rates::wall_y;
 use super::FluidModel;
@@ -113,19 +123,36 @@ pub fn gradients(
     });
 }
 
-/// The shift δr_a [m] of a fluid particle with speed `speed` [m/s] over a step `dt` [s], for
-/// coefficient `a` and smoothing length `h` [m], from its concentration gradient `grad`.
+/// The shift δr_a [m] of a fluid particle with speed `speed` [m/s] and density `rho`
+/// [kg/m³] over a step `dt` [s], for the Skillen coefficient `a`, the background pressure
+/// `pb` [Pa] and the smoothing length `h` [m], from its concentration gradient `grad` [1/m];
+/// with the part of it that is the Skillen shift (the fraction of δr by which the velocity
+/// is corrected), in [0, 1].
 #[inline]
-pub fn shift(a: f64, h: f64, speed: f64, dt: f64, grad: [f64; 2]) -> [f64; 2] {
-    let k = a * h * speed * dt;
+pub fn shift(
+    a: f64,
+    pb: f64,
+    h: f64,
+    speed: f64,
+    rho: f64,
+    dt: f64,
+    grad: [f64; 2],
+) -> ([f64; 2], f64) {
+    let ks = a * h * speed * dt;
+    let kt = 2.0 * pb * dt * dt / rho;
+    let k = ks + kt;
+    if k <= 0.0 {
+        return ([0.0, 0.0], 0.0);
+    }
     let (sx, sy) = (-k * grad[0], -k * grad[1]);
     let len = sx.hypot(sy);
     let cap = MAX_STEP_OVER_H * h;
-    if len > cap {
+    let s = if len > cap {
         [sx * cap / len, sy * cap / len]
     } else {
         [sx, sy]
-    }
+    };
+    (s, ks / k)
 }
 
 #[cfg(test)]
@@ -134,12 +161,33 @@ mod tests {
 
     #[test]
     fn shift_points_down_the_gradient_and_is_capped() {
-        let h = 1e-3;
-        let s = shift(2.0, h, 1.0, 1e-6, [100.0, -50.0]);
+        let (h, rho) = (1e-3, 1000.0);
+        let (s, fa) = shift(2.0, 0.0, h, 1.0, rho, 1e-6, [100.0, -50.0]);
         assert!((s[0] + 2.0 * h * 1e-6 * 100.0).abs() < 1e-18);
         assert!((s[1] - 2.0 * h * 1e-6 * 50.0).abs() < 1e-18);
-        let big = shift(2.0, h, 10.0, 1e-3, [1e4, 0.0]);
+        assert_eq!(fa, 1.0);
+        let (big, _) = shift(2.0, 0.0, h, 10.0, rho, 1e-3, [1e4, 0.0]);
         assert!((big[0] + MAX_STEP_OVER_H * h).abs() < 1e-15 && big[1] == 0.0);
-        assert_eq!(shift(2.0, h, 0.0, 1e-6, [1e4, 1e4]), [0.0, 0.0]);
+        assert_eq!(
+            shift(2.0, 0.0, h, 0.0, rho, 1e-6, [1e4, 1e4]),
+            ([0.0, 0.0], 0.0)
+        );
+    }
+
+    #[test]
+    fn background_pressure_shift_is_the_transport_correction_over_a_step() {
+        // p_b = ρ0 c² = 1e7 Pa, Δt = 2.5e-6 s: δr = −2 p_b Δt²/ρ ∇C = −1.25e-7 m² · ∇C, and
+        // at rest (|u| = 0) only this part acts; the Skillen part adds to it.
+        let (h, rho, dt) = (1e-3, 1000.0, 2.5e-6);
+        let (s, fa) = shift(0.0, 1e7, h, 0.0, rho, dt, [100.0, -40.0]);
+        assert!(
+            (s[0] + 1.25e-5).abs() < 1e-18 && (s[1] - 5e-6).abs() < 1e-18,
+            "{s:?}"
+        );
+        assert_eq!(fa, 0.0);
+        let (both, fa) = shift(2.0, 1e7, h, 1.0, rho, dt, [100.0, 0.0]);
+        let ks = 2.0 * h * 1.0 * dt;
+        assert!((both[0] + (ks + 1.25e-7) * 100.0).abs() < 1e-18);
+        assert!((fa - ks / (ks + 1.25e-7)).abs() < 1e-15);
     }
 }

@@ -290,7 +290,8 @@ pub fn compare(
         let (t0, t1) = (t[i - 1], t[i]);
         let exact = (force(t0) + 4.0 * force(0.5 * (t0 + t1)) + force(t1)) / 6.0;
         let rel = (wf[i] - exact) / exact;
-        let checked = t[i] >= tol.wall_force_from - 1e-9;
+        // By the target time: the nearest row may fall a step short of it.
+        let checked = target >= tol.wall_force_from - 1e-9;
         wall_force.push(WallForceCheck {
             t: t[i],
             sph: wf[i],
@@ -332,6 +333,7 @@ pub fn compare(
                 // The end falls on the last regular time.
                 if let Some(last) = profiles.last_mut() {
                     last.checked |= tol.profile_times.iter().any(|&s| (s - target).abs() < 1e-9);
+                    last.passed = !last.checked || last.rms_rel <= tol.profile;
                 }
                 continue;
             }
