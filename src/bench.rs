@@ -1,4 +1,4 @@
-//! `fibersph bench`: throughput on the reference workload (design.md §4): the paper's channel
+//! `fibersph bench`: throughput on the reference workload (docs/performance.md): the paper's channel
 //! (0.4 m × 0.09 m, dx = 1 mm, 36,000 fluid particles, 3 wall rows per side, h = dx,
 //! c = 100 m/s, g_x = 1 m/s², dt = 1e-6 s) for a fixed number of steps.
 //!

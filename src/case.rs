@@ -99,7 +99,7 @@ pub struct Case {
     pub load: Load,
 }
 
-/// How a fiber is held (physics.md §2.6, §2.7).
+/// How a fiber is held (docs/method.md §2.6, §2.7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Constraint {
@@ -383,7 +383,7 @@ pub struct CohesionCase {
     pub with_walls: bool,
 }
 
-/// The porous damping layer of Eqs. (23)–(25) (physics.md §2.8).
+/// The porous damping layer of Eqs. (23)–(25) (docs/method.md §2.8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Porous {
@@ -1121,7 +1121,7 @@ impl Case {
                     ),
                 ));
             }
-            // Fiber particles are SPH particles among the fluid's (physics.md §2.9): one on
+            // Fiber particles are SPH particles among the fluid's (docs/method.md §2.9): one on
             // (or next to) a fluid lattice point ((i+½)dx, (j+½)dx) would overlap a fluid
             // particle. The built-in cases put the fiber between two lattice columns.
             if self.fluid.enabled {
@@ -1182,7 +1182,7 @@ impl Case {
 
     /// The largest tension a fiber is expected to carry [N per m of depth], for EA = "auto":
     /// the largest of half the body force on the whole fluid (carried as drag at the held
-    /// point, physics.md §4), the tip and uniform loads, the body force on the fiber, and
+    /// point, docs/method.md §4), the tip and uniform loads, the body force on the fiber, and
     /// EI/L² (so that a fiber in vacuum is nearly inextensible against its bending forces).
     pub fn expected_tension(&self, i: usize) -> f64 {
         let fc = &self.fiber[i];
@@ -1487,7 +1487,7 @@ mod tests {
     #[test]
     fn fiber_layouts_hold_the_right_particles() {
         let base = builtin("vibration").unwrap();
-        // The paper's 3.3 cm fiber: 34 particles, the two central ones held (physics.md §2.6).
+        // The paper's 3.3 cm fiber: 34 particles, the two central ones held (docs/method.md §2.6).
         let c = parse(base, "v", &["fiber.0.length=0.033".into()]).unwrap();
         let l = c.fiber[0].layout(c.domain.dx);
         assert_eq!(l.positions.len(), 34);

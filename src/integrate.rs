@@ -18,7 +18,7 @@
 //! symplectic); the predictor keeps the viscous term second order. It costs two pair loops
 //! per step (continuity, then momentum).
 //!
-//! Time-step criteria (Morris et al. 1997; physics.md §4):
+//! Time-step criteria (Morris et al. 1997; docs/method.md §4):
 //! acoustic Δt ≤ cfl·h/(c + |u|max), viscous Δt ≤ viscous_number·h²/ν,
 //! force Δt ≤ force_number·√(h/|a|max); fibers Δt ≤ ½·min(√(m r⁰/EA), 2/ω_bending)
 //! ([`crate::fiber::stable_dt`]).

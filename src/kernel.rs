@@ -82,8 +82,8 @@ impl CubicSpline {
         }
     }
 
-    /// W(r) and F(r) = (dW/dr)/r together, for a pair at distance r > 0 (lesson 2 of design.md:
-    /// pair geometry once per pair).
+    /// W(r) and F(r) = (dW/dr)/r together, for a pair at distance r > 0 (the pair geometry is
+    /// computed once per pair).
     #[inline(always)]
     pub fn w_and_grad_factor(&self, r: f64) -> (f64, f64) {
         let s = r * self.inv_h;

@@ -1,4 +1,4 @@
-//! The `fibersph` command line (design.md §1). A thin layer over the library: argument
+//! The `fibersph` command line (README, "Commands"). A thin layer over the library: argument
 //! parsing, logging, the progress bar and exit codes (0 success, 1 bad input or I/O error or
 //! failed validation, 2 command-line usage error, 3 diverged simulation, 130 interrupted by
 //! Ctrl-C or SIGTERM after writing a checkpoint).

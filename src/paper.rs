@@ -1,5 +1,5 @@
 //! `fibersph paper`: the paper's study (Sec. III): its four cases, then the figure set and a
-//! table that puts every number of the paper (physics.md §3(f)) beside ours.
+//! table that puts every number of the paper (docs/method.md §3(f)) beside ours.
 //!
 //! The cases run in turn into `<out>/<case>/`; a case that finished is kept, one that was
 //! interrupted is resumed, so the command can be stopped and started again. `--quick` runs
@@ -73,7 +73,7 @@ struct CaseRun {
     drag_smoothed: Vec<f64>,
 }
 
-/// The paper's (t, u_mean) caption values (physics.md §3(f)).
+/// The paper's (t, u_mean) caption values (docs/method.md §3(f)).
 const CAPTIONS: [(&str, &[(f64, f64)]); 3] = [
     (
         "paper-flex-3.3",
@@ -356,7 +356,7 @@ fn comparison(runs: &[CaseRun], quick: bool) -> String {
         s,
         "Written by `fibersph paper{}` (fibersph {}). {} Every number of ours comes from the \
          run directories beside this file (`series.csv`, `summary.json`); the paper's numbers \
-         are those collected in physics.md §3(f).\n",
+         are those collected in docs/method.md §3(f).\n",
         if quick { " --quick" } else { "" },
         crate::VERSION,
         if quick {

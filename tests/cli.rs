@@ -1,4 +1,4 @@
-//! The command line and the contract of design.md §1.
+//! The command line and the contract of the README ("Commands", "Output directory").
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,4 +1,4 @@
-//! The fluid–fiber coupling (physics.md §2.3 Proposal A) in the paper's channel.
+//! The fluid–fiber coupling (docs/method.md §2.3 Proposal A) in the paper's channel.
 
 use fibersph::case::{self, Case};
 use fibersph::run::{self, RunConfig};

@@ -1,4 +1,4 @@
-//! EBG fibers against beam theory without fluid (physics.md §3(d)).
+//! EBG fibers against beam theory without fluid (docs/method.md §3(d)).
 
 use fibersph::fiber::relax::Relaxation;
 use fibersph::fiber::Elasticity;

@@ -1,4 +1,4 @@
-//! Periodic boundary in x (physics.md §2.5): positions wrap into [0, L_x); pair distances use
+//! Periodic boundary in x (docs/method.md §2.5): positions wrap into [0, L_x); pair distances use
 //! the minimum image (done by the neighbor search, [`crate::neighbors`]).
 
 /// Wraps `x` into [0, length).

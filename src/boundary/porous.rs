@@ -7,7 +7,7 @@
 //! The rate λ(|u|) = ν n_w/K_p + C_f n_w² |u|/√K_p is huge (≈ 11 s⁻¹ + 6.6e4 s⁻¹·|u| for the
 //! paper's d = 1 mm, n_w = 0.9), so the damping is applied implicitly once per step,
 //! u_y ← u_y / (1 + λ Δt) with λ from the speed after the step: stable and monotone at every
-//! time step the fluid allows (physics.md §4). Only fluid particles with x inside the layer
+//! time step the fluid allows (docs/method.md §4). Only fluid particles with x inside the layer
 //! are damped, and only their u_y: the x-momentum balance is untouched.
 
 /// K_p of Eq. (24) [m²] for porosity `n_w` [-] and grain diameter `d` [m].
@@ -88,7 +88,7 @@ mod tests {
         let c = inertial_coefficient(0.9, 1e-3, k);
         assert!((k - 3.22e-7).abs() < 0.01e-7, "K_p = {k}");
         assert!((c - 46.3).abs() < 0.1, "C_f = {c}");
-        // physics.md §1: λ = 11.2 s⁻¹ + 6.61e4 s⁻¹ per m/s for ν = 4e-6.
+        // docs/method.md §1: λ = 11.2 s⁻¹ + 6.61e4 s⁻¹ per m/s for ν = 4e-6.
         let l = PorousLayer::new(0.0, 0.05, 0.9, 1e-3, 4e-6, 0.4);
         assert!((l.linear - 11.2).abs() < 0.1 && (l.quadratic - 6.61e4).abs() < 0.01e4);
     }

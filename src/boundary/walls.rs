@@ -18,7 +18,7 @@
 //! exactly where wall particles would be.
 //!
 //! **`particles`: fixed wall particles** with the generalized wall boundary condition of
-//! Adami, Hu & Adams (2012, JCP 231, 7057), physics.md §2.4 Option 2, on `walls.rows` lattice
+//! Adami, Hu & Adams (2012, JCP 231, 7057), docs/method.md §2.4, on `walls.rows` lattice
 //! rows at y = −(k−½)dx and H + (k−½)dx. Every step each wall particle w takes from its fluid
 //! neighbours f: p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, ρ_w = ρ0 + p_w/c²,
 //! and the ghost velocity 2u_w − ũ_w, ũ_w = Σ_f u_f W_wf / Σ_f W_wf, for the viscous term; the

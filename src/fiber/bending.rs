@@ -1,4 +1,4 @@
-//! Element bending group, Eqs. (16)–(18), in 2D (physics.md §2.2).
+//! Element bending group, Eqs. (16)–(18), in 2D (docs/method.md §2.2).
 //!
 //! For the group (a, b, c) = (b−1, b, b+1): e1 = r_b − r_a, e2 = r_c − r_b, the signed turning
 //! angle θ_b = atan2(e1 × e2, e1 · e2) (positive counter-clockwise, 0 for a straight chain), the

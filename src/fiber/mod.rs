@@ -19,7 +19,7 @@ pub struct Elasticity {
     pub ei: f64,
     /// Factor on Eq. (18): 1 = the moment as printed, M = EI(θ − θ⁰)/(r_ba + r_bc), under
     /// which a chain behaves as if its rigidity were EI/2; 2 = the energy-consistent moment,
-    /// under which EI is the physical rigidity (physics.md §2.2).
+    /// under which EI is the physical rigidity (docs/method.md §2.2).
     pub c_m: f64,
     /// Rest length r⁰ of every segment [m].
     pub rest_length: f64,
@@ -81,7 +81,7 @@ pub fn chain_energy(x: &[f64], y: &[f64], e: &Elasticity) -> f64 {
 }
 
 /// Largest time step for which the chain's stiffest modes stay stable under velocity Verlet
-/// (physics.md §4): tension √(m r⁰/EA) and bending 2/ω_max with ω_max = 4√(EI_eff/(m r⁰³)),
+/// (docs/method.md §4): tension √(m r⁰/EA) and bending 2/ω_max with ω_max = 4√(EI_eff/(m r⁰³)),
 /// EI_eff = c_M EI/2. `mass` is the particle mass [kg per m]. Returns (tension, bending) [s].
 pub fn stable_dt(e: &Elasticity, mass: f64) -> (f64, f64) {
     let tension = (mass * e.rest_length / e.ea).sqrt();

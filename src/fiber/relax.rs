@@ -1,6 +1,6 @@
 //! Static equilibrium of a chain by damped dynamic relaxation: velocity Verlet on
 //! m du/dt = F_internal + F_external − m γ u, with some particles held. For validation
-//! against beam theory (the cantilever and uniform-load cases of physics.md §3(d)).
+//! against beam theory (the cantilever and uniform-load cases of docs/method.md §3(d)).
 
 use super::{chain_forces, stable_dt, Elasticity};
 

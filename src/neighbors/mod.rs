@@ -10,7 +10,7 @@
 //! The grid serves queries; the pair loops of the fluid run over the half pair list of
 //! [`pairs`], built from the grid every few steps (a Verlet list with a skin).
 //!
-//! Periodicity (physics.md §2.5): x is wrapped into [0, L_x); a candidate found through the seam
+//! Periodicity (docs/method.md §2.5): x is wrapped into [0, L_x); a candidate found through the seam
 //! gets its x shifted by ±L_x, which is the minimum image since L_x ≥ 2·support is enforced.
 
 pub mod pairs;

@@ -1,4 +1,4 @@
-//! Output files of a run directory (design.md §1): `case.toml`, `run.json`, `series.csv`,
+//! Output files of a run directory (README, "Output directory"): `case.toml`, `run.json`, `series.csv`,
 //! `profile.csv`, `vtk/`. Whole files are written to a temporary name, fsync'd and renamed
 //! into place, so a killed run leaves only complete files; `series.csv` and `profile.csv` are
 //! appended one whole row per write and flushed.

@@ -1,6 +1,6 @@
 //! Validation against analytic references. `fibersph validate poiseuille` runs the Morris et al.
 //! (1997) transient Poiseuille flow and compares the binned velocity profile with the series
-//! solution (physics.md §3(c)):
+//! solution (docs/method.md §3(c)):
 //!
 //! u(y,t) = F y(L−y)/(2ν) − Σ_{n≥0} 4FL²/(νπ³(2n+1)³) sin((2n+1)πy/L) exp(−(2n+1)²π²νt/L²).
 //!
@@ -145,7 +145,7 @@ mod tests {
 
     #[test]
     fn series_matches_reference_table() {
-        // physics.md §3(c): L = 1 mm, ν = 1e-6, F = 1e-4.
+        // docs/method.md §3(c): L = 1 mm, ν = 1e-6, F = 1e-4.
         let (f, nu, l) = (1e-4, 1e-6, 1e-3);
         let table = [
             (0.0225, 2.024e-6, 2.233e-6),
@@ -165,7 +165,7 @@ mod tests {
 }
 
 /// The large-deflection elastica of a cantilever clamped at s = 0 with a dead load P normal to
-/// its undeformed axis at the tip, α = PL²/EI (Bisshopp & Drucker 1945; physics.md §3(d)):
+/// its undeformed axis at the tip, α = PL²/EI (Bisshopp & Drucker 1945; docs/method.md §3(d)):
 /// shooting on θ'' = −α cos θ, θ(0) = 0, θ'(1) = 0, in s/L. Returns (v/L, Δ/L, θ_tip): tip
 /// deflection normal to the axis, tip shortening 1 − x_tip/L, tip rotation [rad].
 pub fn elastica(alpha: f64) -> (f64, f64, f64) {
@@ -212,7 +212,7 @@ pub fn elastica(alpha: f64) -> (f64, f64, f64) {
 mod elastica_tests {
     #[test]
     fn elastica_matches_reference_table() {
-        // physics.md §3(d): (α, v/L, Δ/L, θ_tip).
+        // docs/method.md §3(d): (α, v/L, Δ/L, θ_tip).
         let table = [
             (0.1, 0.03330, 0.00067, 0.04995),
             (0.5, 0.16214, 0.01592, 0.24453),
