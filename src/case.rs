@@ -339,7 +339,8 @@ pub struct Fluid {
     /// Background pressure p_b of the transport-velocity correction (Adami, Hu & Adams 2013)
     /// [Pa]: fluid particles move by −2 p_b Δt²/ρ ∇C after every step, which keeps them
     /// ordered without entering the momentum; 0 = off (the paper's scheme). Default 0. Range
-    /// [0, 10 ρ0 c²]; ρ0 c² (1e7 Pa in the paper's channel) is Adami et al.'s value.
+    /// [0, ρ0 h²/(4 Δt²)] with Δt the fixed step or the acoustic limit at rest (4 ρ0 c² = 4e7 Pa
+    /// in the paper's channel at the default cfl); ρ0 c² is Adami et al.'s value.
     #[serde(default)]
     pub background_pressure: f64,
     /// Rescale the densities after every step so that the particles' volumes m/ρ fill the
@@ -927,14 +928,25 @@ impl Case {
                 "allowed range [0, 10] (A of the particle shifting; 2 is usual, 0 switches it off)",
             ));
         }
-        let pb_max = 10.0 * f.density * f.sound_speed * f.sound_speed;
-        if !(0.0..=pb_max).contains(&f.background_pressure) {
+        // The shift of one step, 2 p_b Δt²/ρ0, is a diffusion of the particle positions: it ran
+        // stably at 0.5 h² (p_b = 4 ρ0 c² at the acoustic limit, the channel to t = 1.5 s) and
+        // diverged at 1.25 h² (t = 0.019 s). Δt is the largest step the case takes: the fixed
+        // one, or the acoustic limit at rest.
+        let dt_max = match self.time.dt {
+            DtSetting::Fixed(dt) => dt,
+            DtSetting::Auto(_) => self.time.cfl * self.h() / f.sound_speed,
+        };
+        // (With a relative margin for rounding: 4 ρ0 c² at cfl 0.25 is allowed.)
+        let pb_max = 0.25 * f.density * self.h().powi(2) / (dt_max * dt_max) * (1.0 + 1e-9);
+        if dt_max.is_finite() && dt_max > 0.0 && !(0.0..=pb_max).contains(&f.background_pressure) {
             return Err(c.fail(
                 "fluid.background_pressure",
                 f.background_pressure,
                 format!(
-                    "allowed range [0, {pb_max:e}] Pa (10 ρ0 c²; ρ0 c² = {:e} is usual, 0 switches it off)",
-                    0.1 * pb_max
+                    "allowed range [0, {pb_max:.3e}] Pa at this time step (Δt = {dt_max:.3e} s: the \
+                     shift 2 p_b Δt²/ρ0 of one step at most 0.5 h²); ρ0 c² = {:.3e} is usual, \
+                     0 switches it off",
+                    f.density * f.sound_speed * f.sound_speed
                 ),
             ));
         }

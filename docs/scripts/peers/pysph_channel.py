@@ -73,9 +73,12 @@ class Channel(Application):
                 name=name, x=x, y=y, m=np.full_like(x, mass), rho=np.full_like(x, RHO0),
                 h=np.full_like(x, DX),
             )
-            for prop in ("rho0", "arho"):
+            # What the equations and the integrator steps read and write.
+            for prop in ("rho0", "arho", "cs", "dt_cfl", "dt_force", "x0", "y0", "z0", "u0",
+                         "v0", "w0", "ax", "ay", "az", "au", "av", "aw"):
                 if prop not in pa.properties:
                     pa.add_property(prop)
+            pa.cs[:] = C
             arrays.append(pa)
         return arrays
 
