@@ -1,7 +1,7 @@
 #!/bin/bash
 # PySPH 1.0b2 on fibersph's reference workload (pysph_channel.py beside this script): prints
 # fluid particle updates per second for each thread count, in the format of `fibersph bench`.
-# Run it in the same sitting as `fibersph bench` (the machine is shared: alternate, take medians).
+# Run it in the same sitting as `fibersph bench` (timings are noisy: alternate the two, take medians).
 #   docs/scripts/peers/run_pysph.sh [STEPS] [THREADS...]      e.g. ... 2000 1 2
 # PySPH is installed once into a virtual environment at $PYSPH_VENV (default
 # ${TMPDIR:-/tmp}/fibersph-pysph); that needs PyPI and a C compiler, and a few minutes.
