@@ -215,6 +215,31 @@ enum ValidateCase {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// One case at several particle spacings (by default the 3.3 cm fiber at dx = 2, 10/7 and
+    /// 1 mm to t = 1.5 s; the channel takes dx = 10/k mm): u_mean at the paper's caption times,
+    /// the fiber drag and wall force at u_mean = 0.5 / 1.0 / 1.5 m/s, the U-shape exponent,
+    /// with the observed order of convergence and the Richardson-extrapolated value beside the
+    /// paper's; `resolution.md` and `resolution.json` in the output directory. Hours at
+    /// dx = 1 mm: finished runs are kept and interrupted ones resumed.
+    Resolution {
+        /// The case (name or TOML file).
+        #[arg(long, default_value = "paper-flex-3.3")]
+        case: String,
+        /// The particle spacings [m], comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [2e-3, 1e-2 / 7.0, 1e-3])]
+        dx: Vec<f64>,
+        /// End time of every run [s].
+        #[arg(long, default_value_t = 1.5)]
+        t_end: f64,
+        /// Overrides, after the study's own (domain.dx, time.t_end, output.vtk_every=0).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Where the runs go, one directory per spacing (dx-<µm>um).
+        #[arg(long, default_value = "runs/validate-resolution")]
+        out: PathBuf,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Finished (or stopped) runs against a reference run, as the time-step study compares
     /// them: u_mean at every multiple of the window, the drag averaged over the window before
     /// it, and the distance of the first fiber end over the fiber length.
@@ -925,6 +950,14 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             tolerance,
             threads,
         } => cmd_validate_timestep(&case, set, dt, &out, window, tolerance, threads),
+        ValidateCase::Resolution {
+            case,
+            dx,
+            t_end,
+            set,
+            out,
+            threads,
+        } => cmd_validate_resolution(&case, &dx, t_end, set, &out, threads),
         ValidateCase::Compare {
             reference,
             runs,
@@ -1225,6 +1258,79 @@ fn cmd_validate_timestep(
     .map_err(|e| fibersph::Error::io(&path, e))?;
     println!("wrote {}", path.display());
     Ok(if ok { 0 } else { 1 })
+}
+
+/// `fibersph validate resolution`: the case at each spacing, then the study
+/// ([`fibersph::validate::resolution`]).
+fn cmd_validate_resolution(
+    spec: &str,
+    dx: &[f64],
+    t_end: f64,
+    set: Vec<String>,
+    out: &Path,
+    threads: Option<usize>,
+) -> Result<i32> {
+    use fibersph::validate::resolution::study;
+    if dx.is_empty() {
+        anyhow::bail!("--dx: give at least one spacing in m");
+    }
+    if let Some(bad) = dx.iter().find(|d| !(**d > 0.0 && d.is_finite())) {
+        anyhow::bail!("--dx: every spacing must be a positive length in m, got {bad}");
+    }
+    if !(t_end > 0.0 && t_end.is_finite()) {
+        anyhow::bail!("--t-end must be a positive time in s, got {t_end}");
+    }
+    let threads = set_threads(threads)?;
+    // Every case is checked before any runs.
+    let mut cases = Vec::new();
+    for &h in dx {
+        let mut s = vec![
+            format!("domain.dx={h}"),
+            format!("time.t_end={t_end}"),
+            "output.vtk_every=0".to_string(),
+        ];
+        s.extend(set.iter().cloned());
+        let case = load(spec, &s)?.case;
+        let dir = out.join(format!("dx-{:.0}um", h * 1e6));
+        if holds_another_case(&dir, &case) {
+            return Ok(2);
+        }
+        cases.push((dir, case));
+    }
+    if dx.len() < 3 {
+        eprintln!("note: fewer than three spacings: no order of convergence or extrapolation");
+    }
+    let interrupt = interrupt_flag();
+    for (dir, case) in &cases {
+        let name = dir
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        if let StudyCase::Stopped(code) =
+            study_case(&name, dir, threads, &interrupt, || Ok(case.clone()))?
+        {
+            return Ok(code);
+        }
+    }
+    let dirs: Vec<PathBuf> = cases.iter().map(|c| c.0.clone()).collect();
+    let st = study(&cases[0].1.name, &dirs)?;
+    let table = st.markdown();
+    println!("resolution study of {spec} to t = {t_end} s\n\n{table}");
+    let md = out.join("resolution.md");
+    let text = format!(
+        "# Resolution study of {spec} to t = {t_end} s\n\nOrder, extrapolation and GCI from the \
+         three finest runs (Celik et al. 2008); drag and wall force averaged over {} s about \
+         the time u_mean crosses each velocity.\n\n{table}",
+        fibersph::validate::resolution::WINDOW
+    );
+    std::fs::write(&md, text).map_err(|e| fibersph::Error::io(&md, e))?;
+    let json = out.join("resolution.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&st).expect("serialisable"),
+    )
+    .map_err(|e| fibersph::Error::io(&json, e))?;
+    println!("wrote {} and {}", md.display(), json.display());
+    Ok(0)
 }
 
 fn main() {

@@ -74,7 +74,7 @@ struct CaseRun {
 }
 
 /// The paper's (t, u_mean) caption values (docs/method.md §3(f)).
-const CAPTIONS: [(&str, &[(f64, f64)]); 3] = [
+pub const CAPTIONS: [(&str, &[(f64, f64)]); 3] = [
     (
         "paper-flex-3.3",
         &[
@@ -109,6 +109,11 @@ const CAPTIONS: [(&str, &[(f64, f64)]); 3] = [
         ],
     ),
 ];
+
+/// The paper's (t [s], u_mean [m/s]) captions of case `name` (empty for a case without).
+pub fn captions(name: &str) -> &'static [(f64, f64)] {
+    CAPTIONS.iter().find(|c| c.0 == name).map_or(&[], |c| c.1)
+}
 
 /// Flapping onset velocities of the paper [m/s].
 const FLAPPING: [(&str, f64); 3] = [
@@ -431,30 +436,13 @@ fn comparison(runs: &[CaseRun], quick: bool) -> String {
         );
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
-        // β over the U-shaped mode.
-        let spans = &r.report.modes;
-        let u_range = spans
-            .iter()
-            .position(|m| m.mode == analysis::modes::Mode::UShape)
-            .map(|k| {
-                let lo = spans[k].u_start.max(0.2);
-                let hi = spans.get(k + 1).map_or(f64::INFINITY, |n| n.u_start);
-                (lo, hi)
-            });
-        let fit = u_range.and_then(|(lo, hi)| {
-            analysis::fit::power_law(
-                r.series.get("u_mean").unwrap_or(&[]),
-                &r.drag_smoothed,
-                lo,
-                hi,
-            )
-        });
+        let fit = r.report.ushape_fit(r.series.get("u_mean").unwrap_or(&[]));
         let _ = writeln!(
             s,
             "| {} | β in the U-shaped mode | 4/3 | {} |",
             r.name,
-            if u_range.is_some() {
-                fmt_fit(&fit)
+            if let Some((_, fit)) = &fit {
+                fmt_fit(fit)
             } else {
                 "no U-shaped span".into()
             }

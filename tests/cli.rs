@@ -208,6 +208,103 @@ fn diverged_run_exits_with_code_3() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `fibersph validate resolution` on a tiny version of the study (a 96 mm × 72 mm channel
+/// with a 24 mm fiber, dx = 8, 6 and 4.8 mm, to the first caption, t = 0.1 s): one run per spacing, u_mean at the
+/// caption from each, an order or a named reason why none, the Markdown table; a second call
+/// keeps the runs, a changed case is refused, a spacing that does not divide the channel
+/// names the key.
+#[test]
+fn validate_resolution_small() {
+    let dir = tmpdir("vres");
+    let args = |extra: &[&str]| {
+        let mut a: Vec<String> = [
+            "validate",
+            "resolution",
+            "--out",
+            dir.to_str().unwrap(),
+            "--dx",
+            "8e-3,6e-3,4.8e-3",
+            "--t-end",
+            "0.1",
+            "--set",
+            "domain.length=0.096",
+            "--set",
+            "domain.height=0.072",
+            "--set",
+            "porous.enabled=false",
+            "--set",
+            "fiber.0.length=0.024",
+            "--set",
+            "fiber.0.center=[0.048,0.036]",
+            "--threads",
+            "1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let out = bin().args(args(&[])).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("resolution.json")).unwrap())
+            .unwrap();
+    let runs = json["runs"].as_array().unwrap();
+    let dx: Vec<f64> = runs.iter().map(|r| r["dx"].as_f64().unwrap()).collect();
+    assert_eq!(dx, [8e-3, 6e-3, 4.8e-3], "coarsest first");
+    // The free acceleration ∫ g dt to 0.1 s (g = 0.8 + 3 t) bounds u_mean from above.
+    let free = 0.8 * 0.1 + 1.5 * 0.01;
+    let m0 = &json["metrics"][0];
+    assert_eq!(m0["name"], "u_mean at t = 0.1 s");
+    assert!((m0["paper"].as_f64().unwrap() - 0.091).abs() < 1e-12);
+    for v in m0["values"].as_array().unwrap() {
+        let u = v.as_f64().expect("every run reaches the first caption");
+        assert!(u > 0.2 * free && u < free, "u_mean {u} against {free}");
+    }
+    assert!(
+        ["monotone", "oscillatory", "divergent", "converged"]
+            .contains(&m0["convergence"]["kind"].as_str().unwrap()),
+        "{m0}"
+    );
+    // A caption beyond every run is named, not tabulated.
+    let md = std::fs::read_to_string(dir.join("resolution.md")).unwrap();
+    assert!(md.contains("| u_mean at t = 0.1 s | m/s |"), "{md}");
+    assert!(!md.contains("| u_mean at t = 0.3 s"), "{md}");
+    assert!(
+        md.contains("Not reached by any run: u_mean at t = 0.3 s"),
+        "{md}"
+    );
+    let again = bin().args(args(&[])).output().unwrap();
+    assert_eq!(again.status.code(), Some(0));
+    assert_eq!(
+        String::from_utf8_lossy(&again.stderr)
+            .matches("finished earlier, kept")
+            .count(),
+        3
+    );
+    let changed = bin()
+        .args(args(&["--set", "fluid.viscosity=0.005"]))
+        .output()
+        .unwrap();
+    assert_eq!(changed.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&changed.stderr).contains("holds a run of another case"));
+    let bad = bin().args(args(&["--dx", "7e-3"])).output().unwrap();
+    assert_ne!(bad.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("domain.length") && err.contains("whole number"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `fibersph validate timestep` on a tiny version of the study: four runs, a table, a JSON
 /// report with every variant at every mark; a second call reuses the finished runs, and a
 /// changed case is refused instead of being mixed with the old runs.

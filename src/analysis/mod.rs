@@ -176,6 +176,20 @@ pub struct Report {
     pub drag_smoothed: Vec<f64>,
 }
 
+impl Report {
+    /// The power-law fit of the smoothed drag over the U-shaped mode (Sec. III B, the paper's
+    /// β = 4/3): from u_mean = max(the mode's start, 0.2 m/s) to the next mode's start; `u` is
+    /// the run's u_mean column. The velocity range and the fit (None with too few points);
+    /// None without a U-shaped span.
+    pub fn ushape_fit(&self, u: &[f64]) -> Option<((f64, f64), Option<PowerFit>)> {
+        let spans = &self.modes;
+        let k = spans.iter().position(|m| m.mode == modes::Mode::UShape)?;
+        let lo = spans[k].u_start.max(0.2);
+        let hi = spans.get(k + 1).map_or(f64::INFINITY, |n| n.u_start);
+        Some(((lo, hi), fit::power_law(u, &self.drag_smoothed, lo, hi)))
+    }
+}
+
 /// Analyses run directory `dir`: writes `figures/` and merges the results into
 /// `summary.json` (keeping what the run wrote there).
 pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {

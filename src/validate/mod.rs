@@ -8,6 +8,7 @@
 //! (`fibersph validate channel`); [`timestep`]: the time-step study.
 
 pub mod channel;
+pub mod resolution;
 
 use crate::case::Case;
 use crate::particles::Kind;
@@ -270,7 +271,7 @@ pub mod timestep {
     /// The time average of an interval-mean column `v` (row k holds the mean over
     /// (t_{k−1}, t_k]) over (t1 − window, t1]: each row weighted by its overlap with the window,
     /// so runs sampled at slightly different times average over the same interval.
-    fn window_mean(t: &[f64], v: &[f64], t1: f64, window: f64) -> f64 {
+    pub(crate) fn window_mean(t: &[f64], v: &[f64], t1: f64, window: f64) -> f64 {
         let t0 = t1 - window;
         let (mut s, mut w) = (0.0, 0.0);
         for k in 1..t.len() {
@@ -288,7 +289,7 @@ pub mod timestep {
     }
 
     /// Column `v` at time `t1`, linear between the two rows around it.
-    fn at(t: &[f64], v: &[f64], t1: f64) -> f64 {
+    pub(crate) fn at(t: &[f64], v: &[f64], t1: f64) -> f64 {
         match t.iter().position(|&ti| ti >= t1) {
             Some(0) => v[0],
             Some(k) => {
