@@ -343,9 +343,10 @@ pub struct Fluid {
     /// in the paper's channel at the default cfl); ρ0 c² is Adami et al.'s value.
     #[serde(default)]
     pub background_pressure: f64,
-    /// Rescale the densities after every step so that the particles' volumes m/ρ fill the
-    /// domain (a closed, periodic channel with mirror walls): the mean pressure cannot drift
-    /// [-]. Default false (the paper's scheme).
+    /// Rescale the densities after every step so that the particles' volumes Σ m/ρ stay at
+    /// their value as set up (a closed, periodic channel with mirror walls; the fluid fills
+    /// length × height, a fiber's particles add theirs): the mean pressure cannot drift [-].
+    /// Default false (the paper's scheme).
     #[serde(default)]
     pub volume_correction: bool,
 }

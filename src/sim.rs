@@ -184,6 +184,9 @@ pub struct Simulation {
     shift_buf: Vec<crate::fluid::shifting::Gradients>,
     /// The volumes of the storage chunks of the volume correction (scratch).
     volume_buf: Vec<f64>,
+    /// The volume the correction holds, Σ m/ρ of the SPH particles as set up [m² per m of
+    /// depth].
+    volume_target: f64,
     rates: Vec<rates::Rate>,
     density_rates: Vec<f64>,
     pairs: PairBands,
@@ -289,6 +292,7 @@ impl Simulation {
             wall_buf: Vec::new(),
             shift_buf: Vec::new(),
             volume_buf: Vec::new(),
+            volume_target: 0.0,
             rates: Vec::new(),
             density_rates: Vec::new(),
             pairs,
@@ -319,6 +323,7 @@ impl Simulation {
             p.p[i] = eos::pressure(p.rho[i], sim.model.rho0, sim.model.c2);
             p.refresh_derived(i);
         }
+        sim.volume_target = sim.sph_volume();
         sim.density_pass(0.0);
         let g = sim.body_force(0.0);
         sim.evaluate(g)
@@ -829,38 +834,25 @@ impl Simulation {
     }
 
     /// Rescales the densities of the SPH particles (fluid and fiber) by one factor so that
-    /// their volumes Σ m/ρ fill the channel, length × height (case key
-    /// `fluid.volume_correction`; mirror walls only), and updates their pressures (Eq. 11). In
-    /// a closed, periodic channel the volume is fixed, so this removes only the drift of the
-    /// mean density (and so of the mean pressure) that the continuity equation and the
-    /// shifting leave; the density differences, and so the pressure gradients, are kept.
-    /// The sum runs over fixed chunks in storage order: the same on any number of threads.
+    /// their volumes Σ m/ρ stay at their value as set up (case key `fluid.volume_correction`;
+    /// mirror walls only), and updates their pressures (Eq. 11). In a closed, periodic
+    /// channel the volume is fixed, so this removes only the drift of the mean density (and
+    /// so of the mean pressure) that the continuity equation and the shifting leave; the
+    /// density differences, and so the pressure gradients, are kept. The volume held is that
+    /// of the set-up particles at ρ0, not length × height: a fiber's particles sit between the
+    /// fluid's lattice columns, in addition to the fluid's, and filling length × height with
+    /// them compresses the fluid by their share (0.2 % with the 3.3 cm fiber at dx = 2 mm,
+    /// a mean pressure of 19 kPa, which the fiber's uneven neighbourhood turns into a drag
+    /// several times that of the paper's scheme).
     fn correct_volume(&mut self) {
-        let area = self.case.domain.length * self.case.domain.height;
-        let (rho0, c2) = (self.model.rho0, self.model.c2);
-        let p = &mut self.particles;
-        (
-            p.mass.par_chunks(CHUNK),
-            p.rho.par_chunks(CHUNK),
-            p.kind.par_chunks(CHUNK),
-        )
-            .into_par_iter()
-            .map(|(m, r, k)| {
-                let mut v = 0.0;
-                for i in 0..m.len() {
-                    if k[i] != Kind::Wall {
-                        v += m[i] / r[i];
-                    }
-                }
-                v
-            })
-            .collect_into_vec(&mut self.volume_buf);
-        let volume: f64 = self.volume_buf.iter().sum();
+        let volume = self.sph_volume();
         // A diverged particle (NaN) is left to the guards.
         if volume.is_nan() || volume <= 0.0 {
             return;
         }
-        let k = volume / area;
+        let k = volume / self.volume_target;
+        let (rho0, c2) = (self.model.rho0, self.model.c2);
+        let p = &mut self.particles;
         (
             p.rho.par_chunks_mut(CHUNK),
             p.p.par_chunks_mut(CHUNK),
@@ -880,6 +872,29 @@ impl Simulation {
                     por2[i] = pp[i] * irho[i] * irho[i];
                 }
             });
+    }
+
+    /// Σ m/ρ over the SPH particles (fluid and fiber) [m² per m of depth], summed over fixed
+    /// chunks in storage order: the same on any number of threads.
+    fn sph_volume(&mut self) -> f64 {
+        let p = &self.particles;
+        (
+            p.mass.par_chunks(CHUNK),
+            p.rho.par_chunks(CHUNK),
+            p.kind.par_chunks(CHUNK),
+        )
+            .into_par_iter()
+            .map(|(m, r, k)| {
+                let mut v = 0.0;
+                for i in 0..m.len() {
+                    if k[i] != Kind::Wall {
+                        v += m[i] / r[i];
+                    }
+                }
+                v
+            })
+            .collect_into_vec(&mut self.volume_buf);
+        self.volume_buf.iter().sum()
     }
 
     /// Moves the fluid particles by the shifting of [`crate::fluid::shifting`] for a step of

@@ -473,6 +473,45 @@ fn channel_rows_slide_with_background_pressure_and_volume_correction() {
     }
 }
 
+/// The volume correction holds the particles' volume as set up, fiber included: a fiber in
+/// a closed channel at rest, the flow not driven, keeps a zero mean pressure. A fiber's
+/// particles sit between the fluid's lattice columns in addition to it; filling length ×
+/// height with them instead compressed the fluid by their share (here 11 particles among
+/// 400: 2.7 %, a mean pressure of 2.7e5 Pa) and gave the coupled cases a drag several
+/// times that of the paper's scheme (that code fails this test). Reached: |mean p| = 7e-11 Pa
+/// over 200 steps; tolerance 1 Pa.
+#[test]
+fn volume_correction_keeps_the_mean_pressure_with_a_fiber() {
+    let case = builtin(
+        "paper-flex-3.3",
+        &[
+            "domain.dx=2e-3",
+            "domain.length=0.04",
+            "domain.height=0.04",
+            "porous.enabled=false",
+            "fiber.0.length=0.02",
+            "fiber.0.center=[0.02,0.02]",
+            "body_force.g_x=0",
+            "fluid.volume_correction=true",
+        ],
+    );
+    let mut sim = Simulation::new(&case);
+    let n_fiber = (0..sim.particles.len())
+        .filter(|&i| sim.particles.kind[i] == Kind::Fiber)
+        .count();
+    assert_eq!(n_fiber, 11);
+    let mut worst = 0.0f64;
+    for _ in 0..200 {
+        sim.step().unwrap();
+        let p = &sim.particles;
+        let (sum, n) = (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fluid)
+            .fold((0.0, 0), |(s, n), i| (s + p.p[i], n + 1));
+        worst = worst.max((sum / n as f64).abs());
+    }
+    assert!(worst < 1.0, "mean fluid pressure up to {worst} Pa");
+}
+
 /// The channel started from rest against the exact start-up solution
 /// (`fibersph validate channel`, small form): a 20 mm channel with μ = 0.1 Pa s, so that the
 /// Stokes layers (√(νt) = 2.2–5 mm at t = 0.05–0.25 s) are resolved by dx = 1 mm and the flow
