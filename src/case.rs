@@ -955,7 +955,7 @@ impl Case {
             return Err(c.fail(
                 "fluid.volume_correction",
                 f.volume_correction,
-                "allowed only with walls.model = \"mirror\" (the particles' volumes then fill length × height)",
+                "allowed only with walls.model = \"mirror\" (built and measured with mirror walls only)",
             ));
         }
         let min_rows = 3u32.max((2.0 * d.h_over_dx - 1e-9).ceil() as u32);

@@ -29,7 +29,10 @@ fn cases_lists_and_shows_builtins() {
     assert!(!out.status.success());
 }
 
-/// Every bad-input fixture fails in `check` and `run` with a message naming its key.
+/// Every bad-input fixture fails in `check` and `run` with a message that names its file,
+/// the key with the value given and the rule or range it breaks: each `# expect:` line of
+/// the fixture (at least two: the key = value, the allowed range or rule) must appear in the
+/// message.
 #[test]
 fn bad_cases_fail_naming_the_key() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_cases");
@@ -37,12 +40,16 @@ fn bad_cases_fail_naming_the_key() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
-        let key = text
+        let expect: Vec<&str> = text
             .lines()
-            .find_map(|l| l.strip_prefix("# expect: "))
-            .unwrap_or_else(|| panic!("{} lacks '# expect: KEY'", path.display()))
-            .trim()
-            .to_string();
+            .filter_map(|l| l.strip_prefix("# expect: "))
+            .map(str::trim)
+            .collect();
+        assert!(
+            expect.len() >= 2,
+            "{} needs '# expect: ' lines for the key = value and for the range or rule",
+            path.display()
+        );
         for cmd in ["check", "run"] {
             let mut c = bin();
             c.arg(cmd).arg(&path);
@@ -57,11 +64,13 @@ fn bad_cases_fail_naming_the_key() {
                 "{cmd} {}: {err}",
                 path.display()
             );
-            assert!(
-                err.contains(&key),
-                "{cmd} {}: message lacks `{key}`: {err}",
-                path.display()
-            );
+            for e in &expect {
+                assert!(
+                    err.contains(e),
+                    "{cmd} {}: message lacks `{e}`: {err}",
+                    path.display()
+                );
+            }
             assert!(!err.contains("panicked"), "{err}");
             let file = path.file_name().unwrap().to_string_lossy();
             assert!(

@@ -1,6 +1,9 @@
-//! Random values for the case keys: every outcome is a case or an error, never a panic.
+//! Random values for the case keys: every outcome is a case or an error, never a panic; a
+//! case that is accepted has a finite, positive time step, survives its TOML round trip,
+//! and (when small) sets up a simulation that takes steps without a panic.
 
 use fibersph::case;
+use fibersph::sim::Simulation;
 use proptest::prelude::*;
 
 const KEYS: &[&str] = &[
@@ -49,6 +52,13 @@ const KEYS: &[&str] = &[
     "fiber.0.initial_deflection",
     "load.alpha",
     "load.uniform",
+    "load.point_index",
+    "load.point_force",
+    "porous.enabled",
+    "porous.x_start",
+    "porous.thickness",
+    "porous.porosity",
+    "porous.grain_diameter",
     "nokey",
 ];
 
@@ -83,8 +93,19 @@ proptest! {
         match case::parse(case::builtin(base).unwrap(), base, &overrides) {
             Ok(c) => {
                 let d = c.derived();
-                prop_assert!(d.dt > 0.0 || d.dt.is_nan() || d.dt.is_infinite());
-                let _ = c.to_toml();
+                prop_assert!(d.dt > 0.0 && d.dt.is_finite(), "accepted with dt = {}: {overrides:?}", d.dt);
+                let again = case::parse(&c.to_toml(), "round trip", &[]);
+                prop_assert!(again.as_ref().is_ok_and(|a| *a == c), "{overrides:?}: {again:?}");
+                let (nx, ny) = c.fluid_lattice();
+                if !c.fluid.enabled || nx * ny <= 4000 {
+                    let mut sim = Simulation::new(&c);
+                    for _ in 0..3 {
+                        // A diverging step is an error the run reports, not a panic.
+                        if sim.step().is_err() {
+                            break;
+                        }
+                    }
+                }
             }
             Err(e) => {
                 prop_assert!(!e.to_string().is_empty());
