@@ -56,6 +56,12 @@ fn tip_loaded(n: usize, alpha: f64, c_m: f64) -> (f64, f64, f64) {
     (-r.y[np - 1], 1.0 - r.x[np - 1], (-dyt).atan2(dxt))
 }
 
+/// The tolerance of the static fiber checks against the elastica and beam theory [-]: the
+/// chain reaches 0.081 % at worst (Δ/L at α = 0.5 in the `cantilever` case; 0.05 % or less
+/// elsewhere), so about three times that; a 1 % error in the bending stiffness moves v/L and
+/// θ_tip by 0.5–1 % and fails.
+const TOL: f64 = 0.0025;
+
 fn assert_close(what: &str, got: f64, want: f64, rel: f64) {
     assert!(
         (got - want).abs() <= rel * want.abs(),
@@ -64,15 +70,15 @@ fn assert_close(what: &str, got: f64, want: f64, rel: f64) {
     );
 }
 
-/// Large-deflection cantilever, c_M = 2 (physical EI): the elastica within 2 % at 40 segments.
+/// Large-deflection cantilever, c_M = 2 (physical EI): the elastica within [`TOL`] at 40 segments.
 #[test]
 fn cantilever_matches_elastica_with_physical_rigidity() {
     for alpha in [0.5, 1.0, 2.0] {
         let (v, d, t) = tip_loaded(40, alpha, 2.0);
         let (ve, de, te) = elastica(alpha);
-        assert_close(&format!("α = {alpha} v/L"), v, ve, 0.02);
-        assert_close(&format!("α = {alpha} Δ/L"), d, de, 0.02);
-        assert_close(&format!("α = {alpha} θ_tip"), t, te, 0.02);
+        assert_close(&format!("α = {alpha} v/L"), v, ve, TOL);
+        assert_close(&format!("α = {alpha} Δ/L"), d, de, TOL);
+        assert_close(&format!("α = {alpha} θ_tip"), t, te, TOL);
     }
 }
 
@@ -83,16 +89,16 @@ fn cantilever_with_printed_moment_matches_elastica_at_twice_alpha() {
     for alpha in [0.5, 1.0] {
         let (v, d, t) = tip_loaded(40, alpha, 1.0);
         let (ve, de, te) = elastica(2.0 * alpha);
-        assert_close(&format!("α = {alpha} v/L"), v, ve, 0.02);
-        assert_close(&format!("α = {alpha} Δ/L"), d, de, 0.02);
-        assert_close(&format!("α = {alpha} θ_tip"), t, te, 0.02);
+        assert_close(&format!("α = {alpha} v/L"), v, ve, TOL);
+        assert_close(&format!("α = {alpha} Δ/L"), d, de, TOL);
+        assert_close(&format!("α = {alpha} θ_tip"), t, te, TOL);
         // And it is clearly not the elastica at α.
         let (v1, _, _) = elastica(alpha);
         assert!((v - v1).abs() > 0.1 * v1);
     }
 }
 
-/// Small deflection under a uniform load q: w(L) = qL⁴/(8EI) within 2 %.
+/// Small deflection under a uniform load q: w(L) = qL⁴/(8EI) within [`TOL`].
 #[test]
 fn uniform_load_tip_deflection() {
     let q = 0.08; // qL⁴/(8EI) = 0.01
@@ -108,7 +114,7 @@ fn uniform_load_tip_deflection() {
     });
     relax(&mut r, 1e-5);
     let w = -r.y[r.y.len() - 1];
-    assert_close("w(L)", w, q / 8.0, 0.02);
+    assert_close("w(L)", w, q / 8.0, TOL);
 }
 
 // ---- The same physics through the engine: built-in cases, case files, summary.json ----
@@ -140,7 +146,7 @@ fn run_summary(case: &Case, tag: &str) -> serde_json::Value {
     s
 }
 
-/// `cantilever` (40 segments, c_M = 2) reproduces the elastica within 2 % at α = 0.5, 1, 2.
+/// `cantilever` (40 segments, c_M = 2) reproduces the elastica within [`TOL`] at α = 0.5, 1, 2.
 #[test]
 fn cantilever_case_matches_elastica() {
     for alpha in [0.5, 1.0, 2.0] {
@@ -152,15 +158,15 @@ fn cantilever_case_matches_elastica() {
             &format!("α = {alpha} v/L"),
             get("tip_deflection_over_length"),
             ve,
-            0.02,
+            TOL,
         );
         assert_close(
             &format!("α = {alpha} Δ/L"),
             get("tip_shortening_over_length"),
             de,
-            0.02,
+            TOL,
         );
-        assert_close(&format!("α = {alpha} θ_tip"), get("tip_rotation"), te, 0.02);
+        assert_close(&format!("α = {alpha} θ_tip"), get("tip_rotation"), te, TOL);
     }
 }
 
@@ -176,16 +182,17 @@ fn cantilever_case_with_printed_moment_is_twice_as_soft() {
         "v/L",
         s["tip_deflection_over_length"].as_f64().unwrap(),
         ve,
-        0.02,
+        TOL,
     );
-    assert_close("θ_tip", s["tip_rotation"].as_f64().unwrap(), te, 0.02);
+    assert_close("θ_tip", s["tip_rotation"].as_f64().unwrap(), te, TOL);
 }
 
 /// Free vibration of the paper's 5 cm fiber held at its midpoint: the first symmetric
 /// frequency is that of a cantilever of length L/2. Against Euler–Bernoulli with λ = fiber
-/// mass / length within 3 %, and within 1 % against the same beam with the tip mass the
-/// discrete chain really has (its end particle carries m for a length ds/2: μ = 0.02,
-/// β₁L = 1.83929, 45.58 Hz).
+/// mass / length within 3 % (reached −2.94 %: the model differs by the chain's tip mass), and
+/// within 0.3 % against the same beam with the tip mass the discrete chain really has (its
+/// end particle carries m for a length ds/2: μ = 0.02, β₁L = 1.83929, 45.58 Hz; reached
+/// −0.12 %; f ∝ √EI, so a 1 % error in the bending stiffness, +0.5 %, fails).
 #[test]
 fn vibration_frequency_matches_euler_bernoulli() {
     let case = builtin("vibration", &[]);
@@ -202,7 +209,7 @@ fn vibration_frequency_matches_euler_bernoulli() {
     let tip_mass = 1.839293508f64.powi(2) * (2.8e-3 / (1.0 * 0.025f64.powi(4))).sqrt()
         / (2.0 * std::f64::consts::PI);
     assert!(
-        (f / tip_mass - 1.0).abs() < 0.01,
+        (f / tip_mass - 1.0).abs() < 0.003,
         "f = {f} Hz, with tip mass {tip_mass} Hz"
     );
     eprintln!(
@@ -252,7 +259,7 @@ fn rigid_fiber_stays_put() {
 }
 
 /// The `cantilever` case under a small uniform load instead of the tip load: w(L) = qL⁴/(8EI)
-/// within 2 %.
+/// within [`TOL`].
 #[test]
 fn cantilever_case_uniform_load() {
     // q L⁴/(8 EI) = 0.01 L with L = 0.0405 m, EI = 2.8e-3: q = 0.08 EI / L³.
@@ -263,7 +270,7 @@ fn cantilever_case_uniform_load() {
         "w(L)/L",
         s["tip_deflection_over_length"].as_f64().unwrap(),
         0.01,
-        0.02,
+        TOL,
     );
 }
 
@@ -282,7 +289,7 @@ fn point_load_on_a_chosen_particle() {
         "v/L",
         s["tip_deflection_over_length"].as_f64().unwrap(),
         ve,
-        0.02,
+        TOL,
     );
     // A load on the clamped particle 1 moves nothing.
     let s = run_summary(

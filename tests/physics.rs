@@ -18,21 +18,25 @@ fn tmpdir(tag: &str) -> std::path::PathBuf {
     d
 }
 
-/// Morris et al. (1997) Poiseuille flow: the binned profile matches the series solution within
-/// 5 % of the steady centreline velocity at the reference times and at steady state.
+/// Morris et al. (1997) Poiseuille flow: the binned profile matches the series solution at
+/// the reference times and at steady state. Reached (L2 over the steady centreline velocity):
+/// 0.0002 / 0.0002 / 0.0008 / 0.0018 / 0.0028 at t = 0.0225 / 0.045 / 0.1125 / 0.225 s and
+/// steady; the tolerances are about three times that, so that a 3 % error in the viscosity
+/// (0.0007 / 0.0019 / 0.0075 / 0.0158 / 0.0240 with μ 3 % high) fails.
 #[test]
 fn poiseuille_transient_matches_series_solution() {
     let case = builtin("poiseuille", &[]);
-    let checks = validate::poiseuille(
-        &case,
-        &[0.0225, 0.045, 0.1125, 0.225, f64::INFINITY],
-        0.05,
-        &mut |_| {},
-    )
-    .unwrap();
+    let times = [0.0225, 0.045, 0.1125, 0.225, f64::INFINITY];
+    let tolerance = [0.001, 0.001, 0.0025, 0.005, 0.008];
+    let checks = validate::poiseuille(&case, &times, 0.05, &mut |_| {}).unwrap();
     assert_eq!(checks.len(), 5);
-    for c in &checks {
-        assert!(c.passed(), "t = {}: L2 error {:.4} of V0", c.t, c.l2_rel);
+    for (c, tol) in checks.iter().zip(tolerance) {
+        assert!(
+            c.l2_rel < tol,
+            "t = {}: L2 error {:.4} of V0 (tolerance {tol})",
+            c.t,
+            c.l2_rel
+        );
         if c.t_target.is_finite() {
             assert!(
                 (c.t - c.t_target).abs() < 1e-9,
@@ -155,6 +159,41 @@ fn pair_forces_conserve_momentum() {
         fx.abs() < 1e-12 * scale && fy.abs() < 1e-12 * scale,
         "net force ({fx}, {fy}) against {scale}"
     );
+}
+
+/// Eq. (13) in size and sign, through the whole pair loop: two fluid particles at rest at
+/// ρ0 (no pressure, no viscous force) in the middle of the channel, r apart, accelerate each
+/// other by s (m_a + m_b)/(2 m_a) cos(1.5π r/(kh)) along r_ab = x_a − x_b: apart for
+/// r < kh/3, together beyond. The case's strength and range are the paper's (s = 5 m/s²,
+/// k = 2); a 10 % error in either fails (reached: relative error ≤ 1e-12; tolerance 1e-9).
+#[test]
+fn eq13_force_has_the_papers_size_and_sign() {
+    use std::f64::consts::PI;
+    let case = builtin("channel", &["body_force.g_x=0.0"]);
+    let (s, kh) = (case.cohesion.strength, case.cohesion.k * case.h());
+    assert_eq!(
+        (s, case.cohesion.k),
+        (5.0, 2.0),
+        "the paper's Eq. (13) constants"
+    );
+    for (frac, m_b) in [(0.25, 1e-3), (0.5, 1e-3), (0.8, 1.5e-3)] {
+        let r = frac * kh;
+        let m_a = 1e-3;
+        let mut p = Particles::default();
+        p.push(Kind::Fluid, 0.2 + r, 0.045, m_a, 1000.0, 1.0);
+        p.push(Kind::Fluid, 0.2, 0.045, m_b, 1000.0, 1.0);
+        let sim = Simulation::from_particles(&case, p);
+        let p = &sim.particles;
+        let a = (0..2).find(|&i| p.mass[i] == m_a).unwrap();
+        let expected = s * (m_a + m_b) / (2.0 * m_a) * (1.5 * PI * frac).cos();
+        assert!(
+            (p.ax[a] - expected).abs() <= 1e-9 * expected.abs() && p.ay[a].abs() < 1e-12,
+            "r = {frac} kh: a = ({}, {}) m/s², Eq. (13) gives {expected}",
+            p.ax[a],
+            p.ay[a]
+        );
+        assert_eq!(p.ax[a] > 0.0, frac < 1.0 / 3.0, "repulsive below kh/3 only");
+    }
 }
 
 /// `series.csv` of a short channel run is identical with 1 and 2 threads; also with the
