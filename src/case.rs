@@ -935,7 +935,9 @@ impl Case {
         // one, or the acoustic limit at rest.
         let dt_max = match self.time.dt {
             DtSetting::Fixed(dt) => dt,
-            DtSetting::Auto(_) => self.time.cfl * self.h() / f.sound_speed,
+            DtSetting::Auto(_) => {
+                crate::integrate::acoustic_limit(self.time.cfl, self.h(), f.sound_speed, 0.0)
+            }
         };
         // (With a relative margin for rounding: 4 ρ0 c² at cfl 0.25 is allowed.)
         let pb_max = 0.25 * f.density * self.h().powi(2) / (dt_max * dt_max) * (1.0 + 1e-9);
@@ -999,7 +1001,7 @@ impl Case {
         c.within("time.force_number", t.force_number, 0.0, 1.0, true)?;
         if let DtSetting::Fixed(dt) = t.dt {
             c.positive("time.dt", dt)?;
-            let limit = t.cfl * h / f.sound_speed;
+            let limit = crate::integrate::acoustic_limit(t.cfl, h, f.sound_speed, 0.0);
             if f.enabled && dt > limit * (1.0 + 1e-9) {
                 return Err(c.fail(
                     "time.dt",
@@ -1294,24 +1296,11 @@ impl Case {
         let free = self.body_force.g_x.integral(self.time.t_end).abs();
         let laminar = g_max * self.domain.height.powi(2) / (8.0 * nu);
         let u_ref = free.min(laminar);
-        let (acoustic, viscous) = if self.fluid.enabled {
-            (
-                self.time.cfl * h / (c + u_ref),
-                self.time.viscous_number * h * h / nu,
-            )
-        } else {
-            (f64::INFINITY, f64::INFINITY)
-        };
-        let force = if g_max > 0.0 {
-            self.time.force_number * (h / g_max).sqrt()
-        } else {
-            f64::INFINITY
-        };
-        let fiber_dt = self.fiber_dt_limit();
-        let (dt, binding) = match self.time.dt {
-            DtSetting::Fixed(dt) => (dt, DtLimit::Fixed),
-            DtSetting::Auto(_) => DtLimit::pick(acoustic, viscous, force, fiber_dt),
-        };
+        // The limits as the run's controller computes them, at the velocity scale and the
+        // largest body force.
+        let dtc = crate::integrate::DtControl::new(self);
+        let (acoustic, viscous, force, fiber_dt) = dtc.limits(u_ref, g_max);
+        let (dt, binding) = dtc.next(u_ref, g_max);
         let fibers = (0..self.fiber.len())
             .map(|i| {
                 let layout = self.fiber[i].layout(self.domain.dx);

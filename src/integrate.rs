@@ -25,6 +25,11 @@
 
 use crate::case::{Case, DtLimit, DtSetting};
 
+/// The acoustic limit cfl·h/(c + |u|max) [s] (h [m], c and |u|max [m/s]).
+pub fn acoustic_limit(cfl: f64, h: f64, c: f64, vmax: f64) -> f64 {
+    cfl * h / (c + vmax)
+}
+
 /// The time-step controller.
 #[derive(Debug, Clone, Copy)]
 pub struct DtControl {
@@ -58,7 +63,7 @@ impl DtControl {
     /// (acoustic, viscous, force, fiber) [s]; the fluid's are ∞ without fluid.
     pub fn limits(&self, vmax: f64, amax: f64) -> (f64, f64, f64, f64) {
         let (acoustic, viscous) = if self.fluid {
-            (self.cfl * self.h / (self.c + vmax), self.viscous)
+            (acoustic_limit(self.cfl, self.h, self.c, vmax), self.viscous)
         } else {
             (f64::INFINITY, f64::INFINITY)
         };
