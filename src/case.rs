@@ -993,6 +993,23 @@ impl Case {
                 return Err(c.fail("porous.porosity", po.porosity, "allowed range (0, 1)"));
             }
             c.positive("porous.grain_diameter", po.grain_diameter)?;
+        } else {
+            // Off, its values are not used, but they are kept (and written back) as given:
+            // they must at least be numbers.
+            for (key, v) in [
+                ("porous.x_start", po.x_start),
+                ("porous.thickness", po.thickness),
+                ("porous.porosity", po.porosity),
+                ("porous.grain_diameter", po.grain_diameter),
+            ] {
+                if !v.is_finite() {
+                    return Err(c.fail(
+                        key,
+                        v,
+                        "must be finite (also with porous.enabled = false)",
+                    ));
+                }
+            }
         }
         let t = &self.time;
         c.positive("time.t_end", t.t_end)?;
@@ -1191,6 +1208,21 @@ impl Case {
                     format!("must be ≤ the fiber limit {limit:.3e} s (half the tension and bending stability limits), or \"auto\""),
                 ));
             }
+        }
+        // Every value within its range can still combine into a step that is no step (a
+        // density of 1e-308 makes ν = μ/ρ overflow the viscous limit to 0).
+        let d = self.derived();
+        if !(d.dt > 0.0 && d.dt.is_finite()) {
+            let (a, v, f, b) = (d.dt_acoustic, d.dt_viscous, d.dt_force, d.dt_fiber);
+            return Err(c.fail(
+                "time.dt",
+                d.dt,
+                format!(
+                    "the time step must be a finite positive time; the limits are acoustic \
+                     {a:.3e}, viscous {v:.3e}, force {f:.3e}, fiber {b:.3e} s: check the keys \
+                     they come from (docs/method.md §4)"
+                ),
+            ));
         }
         Ok(())
     }

@@ -83,7 +83,7 @@ fn value() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(ProptestConfig::with_cases(2000))]
     #[test]
     fn random_overrides_never_panic(
         base in prop::sample::select(vec!["channel", "vibration", "cantilever", "poiseuille"]),

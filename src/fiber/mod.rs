@@ -86,8 +86,13 @@ pub fn chain_energy(x: &[f64], y: &[f64], e: &Elasticity) -> f64 {
 pub fn stable_dt(e: &Elasticity, mass: f64) -> (f64, f64) {
     let tension = (mass * e.rest_length / e.ea).sqrt();
     let ei_eff = 0.5 * e.c_m * e.ei;
-    let omega = 4.0 * (ei_eff / (mass * e.rest_length.powi(3))).sqrt();
-    (tension, 2.0 / omega)
+    // No bending stiffness (EI = 0, also −0): no bending limit.
+    let bending = if ei_eff > 0.0 {
+        2.0 / (4.0 * (ei_eff / (mass * e.rest_length.powi(3))).sqrt())
+    } else {
+        f64::INFINITY
+    };
+    (tension, bending)
 }
 
 #[cfg(test)]
