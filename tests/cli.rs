@@ -315,7 +315,8 @@ fn validate_resolution_small() {
 }
 
 /// `fibersph validate timestep` on a tiny version of the study: four runs, a table, a JSON
-/// report with every variant at every mark; a second call reuses the finished runs, and a
+/// report with every variant at every mark, a verdict that follows from its numbers and an
+/// exit code that follows from the verdict; a second call reuses the finished runs, and a
 /// changed case is refused instead of being mixed with the old runs.
 #[test]
 fn validate_timestep_small() {
@@ -345,11 +346,6 @@ fn validate_timestep_small() {
     };
     let out = bin().args(args(&[])).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        matches!(out.status.code(), Some(0) | Some(1)),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     for v in ["scatter", "cfl-half", "dt-fixed"] {
         assert!(text.contains(v), "{v} missing from\n{text}");
     }
@@ -360,6 +356,22 @@ fn validate_timestep_small() {
         diffs.len(),
         3 * 2,
         "three variants at t = 0.002 and 0.004 s"
+    );
+    // The verdict is the fixed-dt run's largest |du| and |ddrag| against the 1 % tolerance,
+    // and the exit code says it: 0 within, 1 outside.
+    let rel = |d: &serde_json::Value, a: &str, b: &str| {
+        (d[a].as_f64().unwrap() / d[b].as_f64().unwrap() - 1.0).abs()
+    };
+    let within = diffs
+        .iter()
+        .filter(|d| d["variant"] == "dt-fixed")
+        .all(|d| rel(d, "u", "u_ref") < 0.01 && rel(d, "drag", "drag_ref") < 0.01);
+    assert_eq!(json["within_tolerance"].as_bool(), Some(within), "{json}");
+    assert_eq!(
+        out.status.code(),
+        Some(if within { 0 } else { 1 }),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
     );
     // Before any unsteadiness the nudged fiber changes nothing measurable.
     for d in diffs.iter().filter(|d| d["variant"] == "scatter") {
