@@ -146,6 +146,20 @@ fn pair_loops_do_not_depend_on_the_instruction_set() {
         "fluid.background_pressure=1e7",
         "fluid.volume_correction=true",
     ];
+    // Nothing to compare with one instruction set: on x86-64 every CPU since 2013 has AVX2
+    // beside the baseline, so one alone means the detection broke; elsewhere (one set built)
+    // the test says so.
+    let isas = Isa::available();
+    #[cfg(target_arch = "x86_64")]
+    assert!(
+        isas.len() >= 2,
+        "only {:?} detected on x86-64",
+        isas.iter().map(|i| i.name()).collect::<Vec<_>>()
+    );
+    if isas.len() < 2 {
+        eprintln!("one instruction set on this CPU: the pair loops are not compared");
+        return;
+    }
     for (walls, uniform, set) in [
         ("mirror", true, &[][..]),
         ("particles", true, &[][..]),
@@ -166,7 +180,7 @@ fn pair_loops_do_not_depend_on_the_instruction_set() {
             Simulation::from_particles(&case, p)
         };
         let mut states = Vec::new();
-        for isa in Isa::available() {
+        for &isa in &isas {
             let mut sim = make();
             assert_eq!(sim.model().fluid_mass.is_some(), uniform);
             sim.set_isa(isa);
