@@ -11,7 +11,6 @@ use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::DtControl;
 use crate::neighbors::pairs::{displacement, ImageWalls, Moved, PairBands};
 use crate::neighbors::CellGrid;
-use crate::output::checkpoint::SimState;
 use crate::particles::{Kind, Particles, PermuteScratch};
 use rayon::prelude::*;
 
@@ -201,6 +200,26 @@ pub struct Simulation {
     step: u64,
     dt: f64,
     dt_limit: DtLimit,
+}
+
+/// The state of a simulation between two steps: what a checkpoint carries
+/// ([`crate::output::checkpoint`]) and [`Simulation::restore`] continues from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimState {
+    pub particles: Particles,
+    pub t: f64,
+    pub step: u64,
+    pub dt: f64,
+    pub dt_limit: DtLimit,
+    /// Force integrals since the last sample.
+    pub impulses: Impulses,
+    /// The positions the pair list was built on (storage order) [m]: resuming rebuilds the
+    /// same list, so the resumed run is bit-identical.
+    pub pair_origin: (Vec<f64>, Vec<f64>),
+    /// The pair list's shift at the checkpoint [m] ([`crate::neighbors::pairs::Moved`]);
+    /// absent (zero) in checkpoints written before it existed.
+    #[serde(default)]
+    pub pair_shift: f64,
 }
 
 impl Simulation {

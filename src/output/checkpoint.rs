@@ -6,9 +6,9 @@
 //! `checkpoint/state.ckpt` after the previous one was renamed to `checkpoint/prev.ckpt`, so a
 //! killed run always leaves at least one complete checkpoint.
 
-use crate::case::DtLimit;
-use crate::particles::Particles;
 use crate::sim::Sample;
+/// The simulation's own state, which a checkpoint carries (defined with the simulation).
+pub use crate::sim::SimState;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -16,25 +16,6 @@ use std::path::{Path, PathBuf};
 const MAGIC: &[u8; 14] = b"FIBERSPH-CKPT\n";
 /// Version of the checkpoint layout; a reader refuses other versions.
 pub const FORMAT_VERSION: u32 = 2;
-
-/// The state of a simulation between two steps.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SimState {
-    pub particles: Particles,
-    pub t: f64,
-    pub step: u64,
-    pub dt: f64,
-    pub dt_limit: DtLimit,
-    /// Force integrals since the last sample.
-    pub impulses: crate::sim::Impulses,
-    /// The positions the pair list was built on (storage order) [m]: resuming rebuilds the
-    /// same list, so the resumed run is bit-identical.
-    pub pair_origin: (Vec<f64>, Vec<f64>),
-    /// The pair list's shift at the checkpoint [m] ([`crate::neighbors::pairs::Moved`]);
-    /// absent (zero) in checkpoints written before it existed.
-    #[serde(default)]
-    pub pair_shift: f64,
-}
 
 /// The state of the run loop and its writers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -182,6 +163,8 @@ pub fn read_latest(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::case::DtLimit;
+    use crate::particles::Particles;
 
     fn sample() -> Checkpoint {
         let mut p = Particles::default();
