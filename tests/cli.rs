@@ -7,6 +7,11 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_fibersph"))
 }
 
+/// The arguments `base` followed by `extra`, owned.
+fn arguments(base: &[&str], extra: &[&str]) -> Vec<String> {
+    base.iter().chain(extra).map(|s| s.to_string()).collect()
+}
+
 fn tmpdir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("fibersph-cli-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -226,33 +231,31 @@ fn diverged_run_exits_with_code_3() {
 fn validate_resolution_small() {
     let dir = tmpdir("vres");
     let args = |extra: &[&str]| {
-        let mut a: Vec<String> = [
-            "validate",
-            "resolution",
-            "--out",
-            dir.to_str().unwrap(),
-            "--dx",
-            "8e-3,6e-3,4.8e-3",
-            "--t-end",
-            "0.1",
-            "--set",
-            "domain.length=0.096",
-            "--set",
-            "domain.height=0.072",
-            "--set",
-            "porous.enabled=false",
-            "--set",
-            "fiber.0.length=0.024",
-            "--set",
-            "fiber.0.center=[0.048,0.036]",
-            "--threads",
-            "1",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a
+        arguments(
+            &[
+                "validate",
+                "resolution",
+                "--out",
+                dir.to_str().unwrap(),
+                "--dx",
+                "8e-3,6e-3,4.8e-3",
+                "--t-end",
+                "0.1",
+                "--set",
+                "domain.length=0.096",
+                "--set",
+                "domain.height=0.072",
+                "--set",
+                "porous.enabled=false",
+                "--set",
+                "fiber.0.length=0.024",
+                "--set",
+                "fiber.0.center=[0.048,0.036]",
+                "--threads",
+                "1",
+            ],
+            extra,
+        )
     };
     let out = bin().args(args(&[])).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
@@ -322,27 +325,25 @@ fn validate_resolution_small() {
 fn validate_timestep_small() {
     let dir = tmpdir("vts");
     let args = |extra: &[&str]| {
-        let mut a: Vec<String> = [
-            "validate",
-            "timestep",
-            "--out",
-            dir.to_str().unwrap(),
-            "--set",
-            "domain.dx=5e-3",
-            "--set",
-            "fiber.0.length=0.035",
-            "--set",
-            "time.t_end=0.004",
-            "--dt",
-            "2e-6",
-            "--window",
-            "0.002",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a
+        arguments(
+            &[
+                "validate",
+                "timestep",
+                "--out",
+                dir.to_str().unwrap(),
+                "--set",
+                "domain.dx=5e-3",
+                "--set",
+                "fiber.0.length=0.035",
+                "--set",
+                "time.t_end=0.004",
+                "--dt",
+                "2e-6",
+                "--window",
+                "0.002",
+            ],
+            extra,
+        )
     };
     let out = bin().args(args(&[])).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
