@@ -335,6 +335,10 @@ pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<Ru
     let loaded = case::load(&case_path.to_string_lossy(), &[])?;
     let case = loaded.case;
     let (ck, path, fallback) = checkpoint::read_latest(dir)?;
+    let stale = crate::output::remove_stale_temporaries(dir);
+    if stale > 0 {
+        tracing::info!("removed {stale} temporary file(s) left by the interrupted run");
+    }
     if let Some(why) = fallback {
         tracing::warn!(
             "{why}; resuming from the previous checkpoint {}",

@@ -194,62 +194,221 @@ fn sigint_checkpoints_and_resume_finishes() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// kill -9 at pseudo-random moments never leaves an unparseable `series.csv`, `.pvd`, `.vtp` or
-/// checkpoint, and `resume` finishes the run after each kill.
+/// Every file of a run directory (relative path → bytes) except `run.json`, which records
+/// wall-clock times.
+fn outputs(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut std::collections::BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+                if rel != "run.json" {
+                    out.insert(rel, std::fs::read(&p).unwrap());
+                }
+            }
+        }
+    }
+    let mut out = std::collections::BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn status(dir: &Path) -> String {
+    let info: serde_json::Value = serde_json::from_slice(&read(dir, "run.json")).unwrap();
+    info["status"].as_str().unwrap().to_string()
+}
+
+/// kill -9 in the middle of a run, at a pseudo-random point of its progress: every file left is
+/// complete, the newest checkpoint is whole (no fallback to the previous one is needed), and
+/// `fibersph resume` finishes the run with outputs byte-identical to a run never killed
+/// (`series.csv` cut back to the checkpoint and rewritten, the `.pvd` and every `.vtp`, the
+/// final checkpoints).
 #[test]
-fn kill_9_leaves_valid_files() {
+fn kill_9_mid_run_then_resume_equals_a_straight_run() {
+    let set = [
+        "time.t_end=0.05",
+        "output.sample_every=1e-3",
+        "output.checkpoint_every=2e-3",
+        "output.vtk_every=2e-3",
+    ];
+    let rows_total = 51; // header excluded: t = 0, 1 ms, …, 50 ms
+    let straight = tmpdir("kill-straight");
+    let out = spawn_small_channel(&straight, 2, &set).wait().unwrap();
+    assert!(out.success());
+    assert_eq!(status(&straight), "finished");
+    let expected = outputs(&straight);
+    assert_eq!(
+        String::from_utf8_lossy(&expected["series.csv"])
+            .lines()
+            .count(),
+        rows_total + 1
+    );
+
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    for attempt in 0..8 {
+    let attempts = 6;
+    let mut mid_run_kills = 0;
+    for attempt in 0..attempts {
         seed ^= seed << 13;
         seed ^= seed >> 7;
         seed ^= seed << 17;
-        let wait_ms = 150 + seed % 900;
+        // Kill once the series holds this many rows: after the first checkpoint (t = 2 ms),
+        // well before the end.
+        let kill_at_rows = 5 + (seed % 36) as usize;
         let dir = tmpdir(&format!("kill{attempt}"));
-        let mut child = spawn_small_channel(
-            &dir,
-            2,
-            &[
-                "time.t_end=0.05",
-                "output.checkpoint_every=2e-3",
-                "output.vtk_every=2e-3",
-            ],
-        );
-        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
-        let _ = child.kill(); // SIGKILL
-        let _ = child.wait();
-        // Every file that exists is complete.
-        if let Ok(s) = std::fs::read_to_string(dir.join("series.csv")) {
-            for (i, line) in s.lines().enumerate().skip(1) {
-                assert_eq!(
-                    line.split(',').count(),
-                    20,
-                    "attempt {attempt}: row {i} is partial"
-                );
-                line.split(',').next().unwrap().parse::<f64>().unwrap();
+        let mut child = spawn_small_channel(&dir, 2, &set);
+        let start = std::time::Instant::now();
+        loop {
+            let rows = std::fs::read_to_string(dir.join("series.csv"))
+                .map(|s| s.lines().count().saturating_sub(1))
+                .unwrap_or(0);
+            if rows >= kill_at_rows {
+                break;
             }
-            assert!(s.is_empty() || s.ends_with('\n'));
-        }
-        if let Ok(p) = std::fs::read_to_string(dir.join("vtk/fluid.pvd")) {
             assert!(
-                p.trim_end().ends_with("</VTKFile>"),
-                "attempt {attempt}: pvd incomplete"
+                child.try_wait().unwrap().is_none(),
+                "attempt {attempt}: the run ended before {kill_at_rows} rows"
             );
-            for f in p
-                .lines()
-                .filter_map(|l| l.split("file=\"").nth(1))
-                .map(|r| r.split('"').next().unwrap())
-            {
-                let v = std::fs::read_to_string(dir.join("vtk").join(f)).unwrap();
-                assert!(
-                    v.trim_end().ends_with("</VTKFile>"),
-                    "attempt {attempt}: {f} incomplete"
-                );
+            assert!(
+                start.elapsed().as_secs() < 300,
+                "attempt {attempt}: no progress"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        child.kill().unwrap(); // SIGKILL
+        let _ = child.wait();
+        // The run was cut in the middle: it never wrote `finished`.
+        assert_eq!(status(&dir), "running", "attempt {attempt}");
+        mid_run_kills += 1;
+
+        // Every row written is complete, and the file ends at a row's end.
+        let s = String::from_utf8(read(&dir, "series.csv")).unwrap();
+        assert!(
+            s.ends_with('\n'),
+            "attempt {attempt}: series.csv ends mid-row"
+        );
+        let width = s.lines().next().unwrap().split(',').count();
+        for (i, line) in s.lines().enumerate().skip(1) {
+            assert_eq!(line.split(',').count(), width, "attempt {attempt}: row {i}");
+            // Columns of absent quantities (no fiber here) are empty.
+            for v in line.split(',').filter(|v| !v.is_empty()) {
+                v.parse::<f64>()
+                    .unwrap_or_else(|e| panic!("attempt {attempt}: row {i}: {v:?}: {e}"));
             }
         }
-        if dir.join("checkpoint/state.ckpt").exists() {
-            fibersph::output::checkpoint::read_latest(&dir).unwrap();
-            resume_cli(&dir, &format!("attempt {attempt}"));
+        // The collection names only complete snapshots.
+        let pvd = String::from_utf8(read(&dir, "vtk/fluid.pvd")).unwrap();
+        assert!(pvd.trim_end().ends_with("</VTKFile>"), "attempt {attempt}");
+        for f in pvd
+            .lines()
+            .filter_map(|l| l.split("file=\"").nth(1))
+            .map(|r| r.split('"').next().unwrap())
+        {
+            let v = String::from_utf8(read(&dir.join("vtk"), f)).unwrap();
+            assert!(
+                v.trim_end().ends_with("</VTKFile>"),
+                "attempt {attempt}: {f}"
+            );
+        }
+        // The newest checkpoint is whole: resuming needs no fallback.
+        let (ck, path, fallback) = fibersph::output::checkpoint::read_latest(&dir).unwrap();
+        assert!(
+            fallback.is_none(),
+            "attempt {attempt}: fell back to {}: {fallback:?}",
+            path.display()
+        );
+        assert!(ck.sim.step > 0, "attempt {attempt}");
+
+        resume_cli(&dir, &format!("attempt {attempt}"));
+        assert_eq!(status(&dir), "finished", "attempt {attempt}");
+        let got = outputs(&dir);
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            expected.keys().collect::<Vec<_>>(),
+            "attempt {attempt}: the files differ"
+        );
+        for (f, bytes) in &expected {
+            assert!(
+                &got[f] == bytes,
+                "attempt {attempt} (killed at {kill_at_rows} rows): {f} differs from the straight run"
+            );
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
+    assert_eq!(mid_run_kills, attempts);
+    std::fs::remove_dir_all(&straight).unwrap();
+}
+
+/// A damaged newest checkpoint: `fibersph resume` says so, continues from `prev.ckpt`, and
+/// still ends byte-identical to a straight run; with both damaged it refuses, naming the file.
+#[test]
+fn resume_falls_back_to_the_previous_checkpoint_and_still_matches() {
+    let set = [
+        "time.t_end=0.03",
+        "output.sample_every=1e-3",
+        "output.vtk_every=0",
+        "output.checkpoint_every=0.01",
+    ];
+    let straight = tmpdir("fb-straight");
+    assert!(spawn_small_channel(&straight, 1, &set)
+        .wait()
+        .unwrap()
+        .success());
+    let expected = outputs(&straight);
+
+    // The same case interrupted at t = 0.025 s: checkpoints at 0.02 s (`prev.ckpt`) and at
+    // the interruption (`state.ckpt`).
+    let dir = tmpdir("fb");
+    let mut keys = vec!["domain.length=0.1", "domain.height=0.04", "domain.dx=2e-3"];
+    keys.extend(set);
+    let case = builtin("channel", &keys);
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut cfg = RunConfig::new(dir.clone(), 1);
+    cfg.interrupt = Some(flag.clone());
+    let err = run::run(&case, &cfg, &mut |p| {
+        if p.t >= 0.025 {
+            flag.store(true, Ordering::SeqCst);
+        }
+    })
+    .unwrap_err();
+    assert!(matches!(err, fibersph::Error::Interrupted { .. }), "{err}");
+    let ck = dir.join("checkpoint");
+    assert!(ck.join("prev.ckpt").is_file());
+    // Damage the newest: flip one byte in its body.
+    let mut bytes = std::fs::read(ck.join("state.ckpt")).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x40;
+    std::fs::write(ck.join("state.ckpt"), &bytes).unwrap();
+
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .arg("resume")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err_text = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err_text}");
+    assert!(
+        err_text.contains("resuming from the previous checkpoint"),
+        "no warning about the fallback: {err_text}"
+    );
+    let got = outputs(&dir);
+    for f in ["series.csv", "checkpoint/state.ckpt"] {
+        assert!(got[f] == expected[f], "{f} differs from the straight run");
+    }
+
+    // Both damaged: a clear refusal that names the file.
+    for f in ["state.ckpt", "prev.ckpt"] {
+        std::fs::write(ck.join(f), b"FIBERSPH-CKPT\ngarbage").unwrap();
+    }
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .arg("resume")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err_text = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err_text.contains("state.ckpt"), "{err_text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&straight).unwrap();
 }

@@ -3,8 +3,9 @@
 //! File layout: the magic `FIBERSPH-CKPT\n`, the format version (u32, little endian), the
 //! body length (u64), the body (MessagePack via rmp-serde, named fields), and an FNV-1a 64-bit
 //! checksum of the body (u64). It is written to a temporary file, fsync'd, and renamed to
-//! `checkpoint/state.ckpt` after the previous one was renamed to `checkpoint/prev.ckpt`, so a
-//! killed run always leaves at least one complete checkpoint.
+//! `checkpoint/state.ckpt` (replacing it in one step) after the previous one was given the
+//! second name `checkpoint/prev.ckpt`, so a run killed at any moment leaves a complete
+//! `state.ckpt`; `prev.ckpt` is there for a file damaged after it was written.
 
 use crate::sim::Sample;
 /// The simulation's own state, which a checkpoint carries (defined with the simulation).
@@ -133,7 +134,19 @@ pub fn write(run_dir: &Path, c: &Checkpoint) -> Result<PathBuf, CheckpointError>
     }
     let cur = dir.join("state.ckpt");
     if cur.exists() {
-        std::fs::rename(&cur, dir.join("prev.ckpt")).map_err(io)?;
+        // The current checkpoint becomes `prev.ckpt` by a second name (a hard link, renamed
+        // into place), so `state.ckpt` itself is never missing: the rename below replaces it
+        // in one step, and a run killed at any moment leaves a complete `state.ckpt`.
+        let link = dir.join(format!(".prev.ckpt.tmp{}", std::process::id()));
+        let _ = std::fs::remove_file(&link);
+        match std::fs::hard_link(&cur, &link) {
+            Ok(()) => std::fs::rename(&link, dir.join("prev.ckpt")).map_err(io)?,
+            // A file system without hard links: copy instead.
+            Err(_) => {
+                std::fs::copy(&cur, &link).map_err(io)?;
+                std::fs::rename(&link, dir.join("prev.ckpt")).map_err(io)?;
+            }
+        }
     }
     std::fs::rename(&tmp, &cur).map_err(io)?;
     Ok(cur)
