@@ -69,8 +69,9 @@ struct CaseRun {
     name: String,
     case: Case,
     series: Table,
+    /// Its analysis; the cases all have a fiber, so `report.drag_smoothed` is the smoothed
+    /// drag of every sample.
     report: Report,
-    drag_smoothed: Vec<f64>,
 }
 
 /// The paper's (t, u_mean) caption values (docs/method.md §3(f)).
@@ -132,20 +133,17 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         if !dir.join("series.csv").is_file() {
             continue;
         }
-        let mut report = analysis::analyze(&dir, &analysis::Options::default())?;
+        let report = analysis::analyze(&dir, &analysis::Options::default())?;
         let case_path = dir.join("case.toml");
         let case = crate::case::load(&case_path.to_string_lossy(), &[])
             .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
             .case;
         let series = Table::read(&dir.join("series.csv"))?;
-        // The cases all have a fiber: `analyze` kept their smoothed drag.
-        let drag_smoothed = std::mem::take(&mut report.drag_smoothed);
         runs.push(CaseRun {
             name: name.to_string(),
             case,
             series,
             report,
-            drag_smoothed,
         });
     }
     let fig_dir = out.join("figures");
@@ -231,7 +229,7 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
             ))
             .with(Series::new(
                 "smoothed (Eq. 26)",
-                zip(t, &r.drag_smoothed),
+                zip(t, &r.report.drag_smoothed),
                 Style::Line,
             )),
             "fig08_smoothing",
@@ -251,7 +249,7 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         let (u, ly) = (r.series.col("u_mean")?, r.series.col("profile_length")?);
         let pts = (0..u.len())
             .filter(|&i| u[i] >= u_min)
-            .map(|i| (u[i], r.drag_smoothed[i] * delta / ly[i]))
+            .map(|i| (u[i], r.report.drag_smoothed[i] * delta / ly[i]))
             .collect();
         f9 = f9.with(Series::new(
             format!("{} (δ = {:.1} µm)", r.name, delta * 1e6),
@@ -281,7 +279,7 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         let (u, ly) = (r.series.col("u_mean")?, r.series.col("profile_length")?);
         let pts: Vec<(f64, f64)> = (0..u.len())
             .filter(|&i| u[i] >= u_min)
-            .map(|i| (u[i], r.drag_smoothed[i]))
+            .map(|i| (u[i], r.report.drag_smoothed[i]))
             .collect();
         f10 = f10.with(Series::new(&r.name, pts.clone(), Style::Points));
         f11 = f11.with(Series::new(&r.name, pts, Style::Points));
@@ -292,7 +290,7 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
                 Style::Dashed,
             ));
         }
-        let cd = analysis::drag_coefficient(&r.case, u, &r.drag_smoothed, ly);
+        let cd = analysis::drag_coefficient(&r.case, u, &r.report.drag_smoothed, ly);
         f12 = f12.with(Series::new(
             &r.name,
             (0..u.len())

@@ -11,15 +11,13 @@ fn tmpdir(tag: &str) -> PathBuf {
     d
 }
 
-#[test]
-fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
-    let dir = tmpdir("synthetic");
-    let case = fibersph::case::parse(
-        fibersph::case::builtin("paper-flex-3.3").unwrap(),
-        "paper-flex-3.3",
-        &[],
-    )
-    .unwrap();
+/// Writes a synthetic run of built-in case `name` into `dir` (its `case.toml` and a
+/// `series.csv` every 1 ms to `t_end`): u_mean = `accel`·t, a drag D = α U^β with 5 %
+/// noise, the fiber's ends 0.3 L downstream of its centre (U-shaped), flapping at 8 Hz from
+/// t = 1.5 s, and a lift oscillating at 40 Hz from t = 1.0 s.
+fn synthetic_run(dir: &std::path::Path, name: &str, accel: f64, alpha: f64, beta: f64, t_end: f64) {
+    std::fs::create_dir_all(dir).unwrap();
+    let case = fibersph::case::parse(fibersph::case::builtin(name).unwrap(), name, &[]).unwrap();
     std::fs::write(dir.join("case.toml"), case.to_toml()).unwrap();
     let (xc, yc, l) = (
         case.fiber[0].center[0],
@@ -37,12 +35,10 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
         "t [s],u_mean [m/s],drag_x [N/m],drag_y [N/m],profile_length [m],end1_x [m],end1_y [m],end2_x [m],end2_y [m]\n",
     );
     let pi2 = 2.0 * std::f64::consts::PI;
-    for i in 0..=2500 {
+    for i in 0..=(t_end * 1e3).round() as usize {
         let t = i as f64 * 1e-3;
-        let u = 1.2 * t;
-        let drag = 30.0 * u.powf(4.0 / 3.0) * (1.0 + 0.05 * noise());
-        // U from the start (ends 0.3 L downstream), flapping at 8 Hz from t = 1.5 s; the lift
-        // oscillates at 40 Hz from t = 1.0 s.
+        let u = accel * t;
+        let drag = alpha * u.powf(beta) * (1.0 + 0.05 * noise());
         let (dx, half) = (0.3 * l, 0.4 * l);
         let flap = if t >= 1.5 {
             0.15 * l * (pi2 * 8.0 * t).sin()
@@ -63,7 +59,15 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
             yc + half - flap
         ));
     }
+    std::fs::write(dir.join("series.csv"), csv).unwrap();
+}
+
+#[test]
+fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
+    let dir = tmpdir("synthetic");
+    synthetic_run(&dir, "paper-flex-3.3", 1.2, 30.0, 4.0 / 3.0, 2.5);
     // A row cut short by a writer still running is ignored.
+    let mut csv = std::fs::read_to_string(dir.join("series.csv")).unwrap();
     csv.push_str("2.501,3.0");
     std::fs::write(dir.join("series.csv"), csv).unwrap();
     std::fs::write(dir.join("summary.json"), r#"{"t": 2.5, "from_run": true}"#).unwrap();
@@ -222,5 +226,97 @@ fn paper_jobs_run_cases_side_by_side_with_the_same_results() {
         assert!(run_json.contains("\"threads\": 1"), "{run_json}");
     }
     assert!(dir.join("two").join("paper_comparison.md").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `fibersph paper --figures-only` on a record of synthetic runs: nothing is run, and the
+/// table's "ours" column holds what those runs say (u_mean at the captions, the fitted
+/// exponents), not the paper's numbers.
+#[test]
+fn paper_figures_only_reports_the_record_not_the_paper() {
+    let dir = tmpdir("figures-only");
+    // The rigid fiber at β = 2 reaching 2.4 m/s; the flexible ones at β = 4/3, each with its
+    // own acceleration so that its caption rows differ from the paper by a known amount.
+    synthetic_run(
+        &dir.join("paper-rigid-2.0"),
+        "paper-rigid-2.0",
+        1.2,
+        200.0,
+        2.0,
+        2.0,
+    );
+    synthetic_run(
+        &dir.join("paper-flex-3.3"),
+        "paper-flex-3.3",
+        1.1,
+        30.0,
+        4.0 / 3.0,
+        1.2,
+    );
+    synthetic_run(
+        &dir.join("paper-flex-5.0"),
+        "paper-flex-5.0",
+        1.3,
+        40.0,
+        4.0 / 3.0,
+        1.2,
+    );
+    synthetic_run(
+        &dir.join("paper-flex-8.0"),
+        "paper-flex-8.0",
+        1.6,
+        50.0,
+        4.0 / 3.0,
+        1.2,
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .args(["paper", "--figures-only", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for case in fibersph::paper::CASES {
+        assert!(
+            !dir.join(case).join("checkpoint").exists()
+                && !dir.join(case).join("run.json").exists(),
+            "{case} was run"
+        );
+    }
+    let table = std::fs::read_to_string(dir.join("paper_comparison.md")).unwrap();
+    // u = 1.1 t: 0.110 at 0.1 s (caption 0.091), 0.330 at 0.3 s (0.335), 1.100 at 1.0 s (1.403).
+    for row in [
+        "| paper-flex-3.3 | 0.1 | 0.091 | 0.110 | +20.9 % |",
+        "| paper-flex-3.3 | 0.3 | 0.335 | 0.330 | -1.5 % |",
+        "| paper-flex-3.3 | 1 | 1.403 | 1.100 | -21.6 % |",
+        "| paper-flex-3.3 | 1.3 | 1.988 | not reached | |",
+        // u = 1.6 t at 1.0 s: 1.600 against 1.609.
+        "| paper-flex-8.0 | 1 | 1.609 | 1.600 | -0.6 % |",
+    ] {
+        assert!(table.contains(row), "no row {row:?} in\n{table}");
+    }
+    let beta = |case: &str, quantity: &str| -> f64 {
+        let prefix = format!("| {case} | {quantity} | ");
+        let line = table
+            .lines()
+            .find(|l| l.starts_with(&prefix))
+            .unwrap_or_else(|| panic!("no {prefix:?} in\n{table}"));
+        let ours = line.rsplit('|').nth(1).unwrap().trim();
+        ours.split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap_or_else(|e| panic!("{line}: {e}"))
+    };
+    let rigid = beta("paper-rigid-2.0", "β, all U ≥ 0.2 m/s");
+    assert!((rigid - 2.0).abs() < 0.02, "rigid β {rigid}");
+    for case in ["paper-flex-3.3", "paper-flex-5.0", "paper-flex-8.0"] {
+        let b = beta(case, "β in the U-shaped mode");
+        assert!((b - 4.0 / 3.0).abs() < 0.02, "{case}: β {b}");
+    }
+    assert!(dir.join("figures").join("fig02_u_mean.svg").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
 }
