@@ -152,10 +152,11 @@ enum ValidateCase {
         set: Vec<String>,
         #[arg(long)]
         threads: Option<usize>,
-        /// Allowed L2 error of the binned profile, as a fraction of the steady centreline
-        /// velocity.
-        #[arg(long, default_value_t = 0.05)]
-        tolerance: f64,
+        /// Allowed L2 error of the binned profile at every time, as a fraction of the steady
+        /// centreline velocity [default: per time, 0.001 / 0.001 / 0.0025 / 0.005 / 0.008:
+        /// about three times what the built-in case reaches, so a 3 % viscosity error fails]
+        #[arg(long)]
+        tolerance: Option<f64>,
     },
     /// The paper's channel without a fiber, started from rest by the Eq. (2) ramp, against
     /// the exact laminar start-up solution: the wall force every 0.05 s, the velocity profile,
@@ -891,33 +892,37 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             let mut rep = Reporter::new();
             let t_end = case.time.t_end;
             let mut step = 0u64;
+            if let Some(tol) = tolerance {
+                if !(tol.is_finite() && tol > 0.0) {
+                    bail!("--tolerance must be a positive number, got {tol}");
+                }
+            }
+            let checks: Vec<(f64, f64)> = validate::POISEUILLE_CHECKS
+                .iter()
+                .map(|&(t, tol)| (t, tolerance.unwrap_or(tol)))
+                .collect();
             let checks = on_pool(|| {
-                validate::poiseuille(
-                    &case,
-                    &[0.0225, 0.045, 0.1125, 0.225, f64::INFINITY],
-                    tolerance,
-                    &mut |t| {
-                        step += 1;
-                        if step.is_multiple_of(200) {
-                            rep.update(&Progress {
-                                t,
-                                t_end,
-                                step,
-                                dt: 0.0,
-                                dt_limit: case::DtLimit::Fixed,
-                                sample: None,
-                            });
-                        }
-                    },
-                )
+                validate::poiseuille(&case, &checks, &mut |t| {
+                    step += 1;
+                    if step.is_multiple_of(200) {
+                        rep.update(&Progress {
+                            t,
+                            t_end,
+                            step,
+                            dt: 0.0,
+                            dt_limit: case::DtLimit::Fixed,
+                            sample: None,
+                        });
+                    }
+                })
             })?;
             rep.finish();
             println!(
                 "Poiseuille flow (Morris 1997), L2 error of the binned u_x(y) / (F L^2 / 8 nu)"
             );
             println!(
-                "{:>12} {:>12} {:>10} {:>8}",
-                "t target [s]", "t [s]", "L2 / V0", "result"
+                "{:>12} {:>12} {:>10} {:>10} {:>8}",
+                "t target [s]", "t [s]", "L2 / V0", "tolerance", "result"
             );
             let mut ok = true;
             for c in &checks {
@@ -927,18 +932,16 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
                     format!("{:.4}", c.t_target)
                 };
                 println!(
-                    "{:>12} {:>12.5} {:>10.4} {:>8}",
+                    "{:>12} {:>12.5} {:>10.4} {:>10} {:>8}",
                     tt,
                     c.t,
                     c.l2_rel,
+                    c.tolerance,
                     if c.passed() { "pass" } else { "FAIL" }
                 );
                 ok &= c.passed();
             }
-            println!(
-                "tolerance {tolerance}: {}",
-                if ok { "passed" } else { "FAILED" }
-            );
+            println!("{}", if ok { "passed" } else { "FAILED" });
             Ok(if ok { 0 } else { 1 })
         }
         ValidateCase::Timestep {

@@ -502,3 +502,159 @@ fn validate_channel_runs_compares_and_fails_outside_tolerance() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("case.toml"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph validate poiseuille`: each time against its own tolerance in the table, exit 0;
+/// held to a tolerance below what it reaches, exit 1 with FAIL; a tolerance of zero refused.
+#[test]
+fn validate_poiseuille_reports_each_time_and_fails_outside_tolerance() {
+    let run = |extra: &[&str]| {
+        bin()
+            .args(arguments(
+                &["validate", "poiseuille", "--threads", "1"],
+                extra,
+            ))
+            .output()
+            .unwrap()
+    };
+    let out = run(&[]);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| l.ends_with("pass") || l.ends_with("FAIL"))
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert_eq!(rows.len(), 5, "{text}");
+    for (row, (t, tol)) in rows.iter().zip(fibersph::validate::POISEUILLE_CHECKS) {
+        let err: f64 = row[2].parse().unwrap();
+        let shown: f64 = row[3].parse().unwrap();
+        assert_eq!(shown, tol, "{text}");
+        assert!(err < tol && row[4] == "pass", "{text}");
+        if t.is_finite() {
+            assert!((row[0].parse::<f64>().unwrap() - t).abs() < 1e-9, "{text}");
+        } else {
+            assert_eq!(row[0], "steady");
+        }
+    }
+    assert!(text.trim_end().ends_with("passed"), "{text}");
+    // 0.0001 is below what every time reaches except the first two (0.0002).
+    let strict = run(&["--tolerance", "0.0001"]);
+    let text = String::from_utf8_lossy(&strict.stdout).to_string();
+    assert_eq!(strict.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("FAIL") && text.trim_end().ends_with("FAILED"),
+        "{text}"
+    );
+    let zero = run(&["--tolerance", "0"]);
+    assert!(!zero.status.success());
+    assert!(String::from_utf8_lossy(&zero.stderr).contains("--tolerance"));
+}
+
+/// `fibersph bench --json`: one entry per thread count, each rate the particle updates over
+/// the wall time it reports, and the phases adding up to the time of a step; `--from` a run
+/// directory measures that run's state.
+#[test]
+fn bench_measures_each_thread_count_and_from_a_run() {
+    let parse = |out: std::process::Output| -> Vec<serde_json::Value> {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let entries = parse(
+        bin()
+            .args([
+                "bench",
+                "--case",
+                "demo",
+                "--steps",
+                "30",
+                "--threads",
+                "1",
+                "--threads",
+                "2",
+                "--json",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(entries.len(), 2);
+    for (e, threads) in entries.iter().zip([1, 2]) {
+        assert_eq!(e["threads"], threads);
+        assert_eq!(e["case"], "demo");
+        assert_eq!(e["steps"], 30);
+        let n = e["particles"].as_f64().unwrap();
+        assert_eq!(n, 9000.0, "the demo's fluid particles");
+        let wall = e["wall_s"].as_f64().unwrap();
+        let rate = e["updates_per_s"].as_f64().unwrap();
+        assert!(
+            (rate - n * 30.0 / wall).abs() <= 1e-9 * rate,
+            "{rate} against {}",
+            n * 30.0 / wall
+        );
+        let phases: f64 = e["phase_per_step_s"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|v| v.as_f64().unwrap())
+            .sum();
+        let per_step = wall / 30.0;
+        assert!(
+            phases <= 1.01 * per_step && phases >= 0.5 * per_step,
+            "phases {phases} s against {per_step} s per step"
+        );
+        assert!(
+            e["phase_per_step_s"]["fiber"].as_f64().unwrap() > 0.0,
+            "the demo has a fiber"
+        );
+    }
+
+    let dir = tmpdir("bench-from");
+    let run = bin()
+        .args(["run", "channel", "--threads", "1", "--out"])
+        .arg(&dir)
+        .args(arguments(
+            &[],
+            &[
+                "--set",
+                "domain.length=0.1",
+                "--set",
+                "domain.height=0.04",
+                "--set",
+                "domain.dx=2e-3",
+                "--set",
+                "time.t_end=0.01",
+            ],
+        ))
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let from = parse(
+        bin()
+            .args([
+                "bench",
+                "--steps",
+                "10",
+                "--threads",
+                "1",
+                "--json",
+                "--from",
+            ])
+            .arg(&dir)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(from.len(), 1);
+    assert_eq!(from[0]["particles"], 1000);
+    assert_eq!(from[0]["steps"], 10);
+    let missing = bin()
+        .args(["bench", "--steps", "10", "--from"])
+        .arg(dir.join("nothing-here"))
+        .output()
+        .unwrap();
+    assert!(!missing.status.success());
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("nothing-here"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

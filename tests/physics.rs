@@ -19,31 +19,26 @@ fn tmpdir(tag: &str) -> std::path::PathBuf {
 }
 
 /// Morris et al. (1997) Poiseuille flow: the binned profile matches the series solution at
-/// the reference times and at steady state. Reached (L2 over the steady centreline velocity):
-/// 0.0002 / 0.0002 / 0.0008 / 0.0018 / 0.0028 at t = 0.0225 / 0.045 / 0.1125 / 0.225 s and
-/// steady; the tolerances are about three times that, so that a 3 % error in the viscosity
-/// (0.0007 / 0.0019 / 0.0075 / 0.0158 / 0.0240 with μ 3 % high) fails.
+/// the reference times and at steady state, within `validate::POISEUILLE_CHECKS` (reached
+/// 0.0002 / 0.0002 / 0.0008 / 0.0018 / 0.0028 of V0 at t = 0.0225 / 0.045 / 0.1125 / 0.225 s
+/// and steady; the tolerances, about three times that, make a 3 % error in the viscosity
+/// fail: 0.0007 / 0.0019 / 0.0075 / 0.0158 / 0.0240 with μ 3 % high).
 #[test]
 fn poiseuille_transient_matches_series_solution() {
     let case = builtin("poiseuille", &[]);
-    let times = [0.0225, 0.045, 0.1125, 0.225, f64::INFINITY];
-    let tolerance = [0.001, 0.001, 0.0025, 0.005, 0.008];
-    let checks = validate::poiseuille(&case, &times, 0.05, &mut |_| {}).unwrap();
+    let checks = validate::poiseuille(&case, &validate::POISEUILLE_CHECKS, &mut |_| {}).unwrap();
     assert_eq!(checks.len(), 5);
-    for (c, tol) in checks.iter().zip(tolerance) {
+    for (c, &(t, tol)) in checks.iter().zip(&validate::POISEUILLE_CHECKS) {
+        assert_eq!(c.tolerance, tol);
         assert!(
             c.l2_rel < tol,
             "t = {}: L2 error {:.4} of V0 (tolerance {tol})",
             c.t,
             c.l2_rel
         );
-        if c.t_target.is_finite() {
-            assert!(
-                (c.t - c.t_target).abs() < 1e-9,
-                "compared at {} for {}",
-                c.t,
-                c.t_target
-            );
+        assert!(c.passed());
+        if t.is_finite() {
+            assert!((c.t - t).abs() < 1e-9, "compared at {} for {t}", c.t,);
         }
     }
     // The flow has really developed: the steady check is at the end time.

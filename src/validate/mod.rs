@@ -97,13 +97,25 @@ pub fn profile_error_for(sim: &Simulation, bins: usize, t_exact: f64, nu: f64) -
     (e2 / used.max(1) as f64).sqrt() / v0
 }
 
-/// Runs a Poiseuille case (walls, constant g_x) to its end and checks the profile at
-/// `targets` [s] (∞ = steady state at the end) against `tolerance` (fraction of FL²/(8ν)).
-/// `progress(t)` is called after every step.
+/// The Poiseuille checks of the built-in `poiseuille` case (Morris et al. 1997, L = 1 mm):
+/// (time [s], tolerance on the L2 error over FL²/(8ν)), ∞ = the steady profile at the end.
+/// Reached: 0.0002 / 0.0002 / 0.0008 / 0.0018 / 0.0028; the tolerances are about three times
+/// that, so that a 3 % error in the viscosity fails (it gives 0.0007 / 0.0019 / 0.0075 /
+/// 0.0158 / 0.0240 against the nominal solution).
+pub const POISEUILLE_CHECKS: [(f64, f64); 5] = [
+    (0.0225, 0.001),
+    (0.045, 0.001),
+    (0.1125, 0.0025),
+    (0.225, 0.005),
+    (f64::INFINITY, 0.008),
+];
+
+/// Runs a Poiseuille case (walls, constant g_x) to its end and checks the profile at each
+/// `(time [s], tolerance)` of `checks` (time ∞ = steady state at the end; tolerance as a
+/// fraction of FL²/(8ν)). `progress(t)` is called after every step.
 pub fn poiseuille(
     case: &Case,
-    targets: &[f64],
-    tolerance: f64,
+    checks: &[(f64, f64)],
     progress: &mut dyn FnMut(f64),
 ) -> Result<Vec<ProfileCheck>, Divergence> {
     let bins = if case.output.profile_bins > 0 {
@@ -113,23 +125,23 @@ pub fn poiseuille(
     };
     let mut sim = Simulation::new(case);
     let mut out = Vec::new();
-    let mut pending: Vec<f64> = targets.iter().copied().filter(|t| t.is_finite()).collect();
-    pending.sort_by(f64::total_cmp);
+    let mut pending: Vec<(f64, f64)> = checks.iter().copied().filter(|c| c.0.is_finite()).collect();
+    pending.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut next = 0;
     while sim.time() + 0.5 * sim.dt() < case.time.t_end {
         sim.step()?;
         progress(sim.time());
-        while next < pending.len() && sim.time() >= pending[next] - 1e-6 * sim.dt() {
+        while next < pending.len() && sim.time() >= pending[next].0 - 1e-6 * sim.dt() {
             out.push(ProfileCheck {
-                t_target: pending[next],
+                t_target: pending[next].0,
                 t: sim.time(),
                 l2_rel: profile_error(&sim, bins, sim.time()),
-                tolerance,
+                tolerance: pending[next].1,
             });
             next += 1;
         }
     }
-    if targets.iter().any(|t| t.is_infinite()) {
+    for &(_, tolerance) in checks.iter().filter(|c| c.0.is_infinite()) {
         out.push(ProfileCheck {
             t_target: f64::INFINITY,
             t: sim.time(),
