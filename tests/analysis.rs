@@ -185,7 +185,14 @@ fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
         table.contains("| paper-flex-8.0 | 1 | 1.609 | not reached"),
         "{table}"
     );
-    assert!(table.contains("β below the breakpoint | 1.96"));
+    // Ours: each case at dx = 2 mm reached t = 0.004 s (the paper's numbers beside them are
+    // checked against synthetic runs in `paper_figures_only_reports_the_record_not_the_paper`).
+    for case in fibersph::paper::CASES {
+        assert!(
+            table.contains(&format!("| {case} | 2 | 0.004 | ")),
+            "{case} in\n{table}"
+        );
+    }
     let again = run();
     assert!(again.status.success());
     let err = String::from_utf8_lossy(&again.stderr);
@@ -318,5 +325,86 @@ fn paper_figures_only_reports_the_record_not_the_paper() {
         assert!((b - 4.0 / 3.0).abs() < 0.02, "{case}: β {b}");
     }
     assert!(dir.join("figures").join("fig02_u_mean.svg").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `fibersph paper` stopped by Ctrl-C in its first case (exit 130, that case `interrupted`,
+/// the later ones not started) and run again: the first case resumes from its checkpoint and
+/// ends byte-identical to a straight run of the same case, and the study completes.
+#[test]
+fn paper_interrupted_resumes_to_the_straight_result() {
+    let dir = tmpdir("paper-interrupted");
+    let args = ["paper", "--quick", "--t-end", "0.006", "--threads", "1"];
+    let first = fibersph::paper::CASES[0];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .args(args)
+        .arg("--out")
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    loop {
+        let rows = std::fs::read_to_string(dir.join(first).join("series.csv"))
+            .map(|s| s.lines().count())
+            .unwrap_or(0);
+        if rows >= 3 {
+            break; // header, t = 0 and t = 1 ms of 6 ms
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the study ended early");
+        assert!(start.elapsed().as_secs() < 300, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let status = |case: &str| -> String {
+        let p = dir.join(case).join("run.json");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v["status"].as_str().unwrap().to_string()
+    };
+    assert_eq!(status(first), "interrupted");
+    for case in &fibersph::paper::CASES[1..] {
+        assert!(!dir.join(case).exists(), "{case} was started");
+    }
+
+    let again = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .args(args)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("{first}: resuming from its checkpoint")),
+        "{err}"
+    );
+    for case in fibersph::paper::CASES {
+        assert_eq!(status(case), "finished", "{case}");
+    }
+
+    // The same case run straight through, with the study's overrides.
+    let set = fibersph::paper::overrides(true, Some(0.006));
+    let case = fibersph::case::parse(fibersph::case::builtin(first).unwrap(), first, &set).unwrap();
+    let straight = dir.join("straight");
+    fibersph::run::run(
+        &case,
+        &fibersph::run::RunConfig::new(straight.clone(), 1),
+        &mut |_| {},
+    )
+    .unwrap();
+    for f in ["series.csv", "fiber.csv", "checkpoint/state.ckpt"] {
+        assert!(
+            std::fs::read(dir.join(first).join(f)).unwrap()
+                == std::fs::read(straight.join(f)).unwrap(),
+            "{f} of the resumed {first} differs from a straight run"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

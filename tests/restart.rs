@@ -412,3 +412,105 @@ fn resume_falls_back_to_the_previous_checkpoint_and_still_matches() {
     std::fs::remove_dir_all(&dir).unwrap();
     std::fs::remove_dir_all(&straight).unwrap();
 }
+
+/// A checkpoint written by another fibersph version, or in another format version, is
+/// refused (not skipped for the previous one), naming the file and both versions.
+#[test]
+fn resume_refuses_another_version() {
+    use fibersph::output::checkpoint;
+    let case = builtin("vibration", &["time.t_end=0.002"]);
+    let dir = tmpdir("version");
+    run::run(&case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
+    let (mut ck, _, _) = checkpoint::read_latest(&dir).unwrap();
+    ck.fibersph_version = "0.0.1".into();
+    checkpoint::write(&dir, &ck).unwrap();
+    let err = run::resume(&RunConfig::new(dir.clone(), 1), &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("state.ckpt")
+            && err.contains("fibersph 0.0.1")
+            && err.contains(fibersph::VERSION),
+        "{err}"
+    );
+    // Format version 99 in the header (bytes 14..18, after the magic).
+    let path = checkpoint::dir_of(&dir).join("state.ckpt");
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[14..18].copy_from_slice(&99u32.to_le_bytes());
+    std::fs::write(&path, bytes).unwrap();
+    let err = run::resume(&RunConfig::new(dir.clone(), 1), &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("state.ckpt")
+            && err.contains("version 99")
+            && err.contains(&format!("reads version {}", checkpoint::FORMAT_VERSION)),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `output.checkpoint_every` as wall-clock time: checkpoints come during the run, about that
+/// often, each of a state the run passed through; "1h" writes only the last one.
+#[test]
+fn wall_clock_checkpoints_come_while_running() {
+    use fibersph::output::checkpoint;
+    let set = [
+        "domain.length=0.1",
+        "domain.height=0.04",
+        "domain.dx=2e-3",
+        "time.t_end=1",
+        "output.vtk_every=0",
+    ];
+    let mut keys = set.to_vec();
+    keys.push("output.checkpoint_every=\"0.3s\"");
+    let case = builtin("channel", &keys);
+    let dir = tmpdir("wallclock");
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut cfg = RunConfig::new(dir.clone(), 1);
+    cfg.interrupt = Some(flag.clone());
+    let started = std::time::Instant::now();
+    let mut seen: Vec<(u64, f64)> = Vec::new(); // (checkpoint step, wall time first seen)
+    let mut passed = std::collections::BTreeSet::new();
+    let _ = run::run(&case, &cfg, &mut |p| {
+        passed.insert(p.step);
+        if p.step % 50 == 0 {
+            if let Ok((ck, _, None)) = checkpoint::read_latest(&dir) {
+                if seen.last().map(|s| s.0) != Some(ck.sim.step) {
+                    seen.push((ck.sim.step, started.elapsed().as_secs_f64()));
+                }
+            }
+        }
+        if seen.len() >= 4 {
+            flag.store(true, Ordering::SeqCst);
+        }
+    });
+    assert!(seen.len() >= 4, "checkpoints seen: {seen:?}");
+    for &(step, _) in &seen {
+        assert!(
+            passed.contains(&step),
+            "checkpoint of step {step} never run"
+        );
+    }
+    // Successive checkpoints about 0.3 s of wall time apart (seen at most 50 steps late).
+    for w in seen.windows(2) {
+        let gap = w[1].1 - w[0].1;
+        assert!(gap > 0.2 && gap < 3.0, "{seen:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let mut keys = set.to_vec();
+    keys[3] = "time.t_end=0.02";
+    keys.push("output.checkpoint_every=\"1h\"");
+    let case = builtin("channel", &keys);
+    let mut during = false;
+    let report = run::run(&case, &RunConfig::new(dir.clone(), 1), &mut |_| {
+        during |= checkpoint::dir_of(&dir).join("state.ckpt").exists();
+    })
+    .unwrap();
+    assert!(!during, "a checkpoint before an hour had passed");
+    let (ck, _, _) = checkpoint::read_latest(&dir).unwrap();
+    assert_eq!(ck.sim.step, report.steps);
+    assert!(!checkpoint::dir_of(&dir).join("prev.ckpt").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
