@@ -69,7 +69,10 @@ fn poiseuille_error_measure_detects_wrong_viscosity() {
 }
 
 /// A small channel with g = 0 stays at rest for 0.05 s with the interparticle force on (fluid
-/// and wall partners): max |u| < 1e-3 m/s and no particle crosses a wall.
+/// and wall partners), and no particle crosses a wall. Reached: max |u| 2e-15 m/s (rounding),
+/// density error exactly 0; tolerances 1e-10 m/s and 1e-9. The known-broken setup without
+/// the wall partners (`cohesion.with_walls = false`) gives 1.4e-3 m/s and 2e-5 and fails both
+/// by orders of magnitude.
 #[test]
 fn channel_at_rest_stays_at_rest() {
     let case = builtin(
@@ -91,7 +94,7 @@ fn channel_at_rest_stays_at_rest() {
         }
     }
     let s = sim.sample();
-    assert!(umax < 1e-3, "max |u| = {umax}");
+    assert!(umax < 1e-10, "max |u| = {umax}");
     let p = &sim.particles;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Fluid {
@@ -104,7 +107,7 @@ fn channel_at_rest_stays_at_rest() {
         }
     }
     assert!(
-        s.density_error_max < 1e-3,
+        s.density_error_max < 1e-9,
         "density error {}",
         s.density_error_max
     );
@@ -235,7 +238,10 @@ fn results_do_not_depend_on_thread_count() {
 /// The body-force ramp drives the channel as u = ∫g dt less a small wall friction, the wall
 /// force stays below the laminar Stokes-layer value (the layer, √(νt) ≈ 0.45 mm, is thinner
 /// than dx = 2 mm, so SPH can only under-resolve it), and the momentum balance of series.csv
-/// closes.
+/// closes. The wall force at t = 0.05 s is also held to the value this setup reached,
+/// 0.12898 N/m, within 1 % (it is bit-identical run to run and across thread counts; μ 10 %
+/// low or high gives 0.11644 / 0.14144, so a 3 % viscosity error or a free-slip wall fails).
+/// The residual reached 1.4e-12 N/m; tolerance 1e-9 N/m (against M g ≈ 29 N/m).
 #[test]
 fn ramp_drives_channel_and_momentum_balances() {
     let case = builtin(
@@ -262,25 +268,32 @@ fn ramp_drives_channel_and_momentum_balances() {
         wall > 0.0 && wall < laminar,
         "wall force {wall} N/m, laminar {laminar} N/m"
     );
+    let reached = 0.12898;
+    assert!(
+        (wall / reached - 1.0).abs() < 0.01,
+        "wall force {wall} N/m, reached before {reached} N/m"
+    );
     let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
-    let rows: Vec<Vec<String>> = text
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header
+        .iter()
+        .position(|h| h.starts_with("momentum_residual ["))
+        .expect("a momentum_residual column");
+    let residuals: Vec<f64> = text
         .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(String::from).collect())
+        .skip(2) // the header and t = 0, where no step has been taken
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
         .collect();
-    for row in rows.iter().skip(1) {
-        let res: f64 = row[19].parse().unwrap();
-        // Against the driving force M g ≈ 29 N/m and the wall force.
-        assert!(
-            res.abs() < 1e-3 * wall,
-            "momentum residual {res} N/m, wall force {wall} N/m"
-        );
+    assert_eq!(residuals.len(), 10);
+    for res in residuals {
+        assert!(res.abs() < 1e-9, "momentum residual {res} N/m");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// With fixed wall particles (Adami et al. 2012) the fluid also stays at rest, and the walls
-/// keep it in.
+/// keep it in. Reached: max |u| 5e-16 m/s at 0.01 s (rounding, growing linearly); tolerance
+/// 1e-10 m/s.
 #[test]
 fn particle_walls_keep_channel_at_rest() {
     let case = builtin(
@@ -300,7 +313,7 @@ fn particle_walls_keep_channel_at_rest() {
         sim.step().unwrap();
     }
     let s = sim.sample();
-    assert!(s.u_max < 1e-3, "max |u| = {}", s.u_max);
+    assert!(s.u_max < 1e-10, "max |u| = {}", s.u_max);
 }
 
 /// A guard stops the run: with c = 0.5 m/s and g = 50 m/s² (Mach ≈ 0.9 at the end, which
