@@ -70,6 +70,8 @@ pub enum Error {
     Checkpoint(#[from] crate::output::checkpoint::CheckpointError),
     #[error("cannot resume: {0}")]
     Resume(String),
+    #[error("cannot set up the threads: {0}")]
+    Threads(String),
     #[error("{path}: {source}")]
     Io {
         path: String,

@@ -21,6 +21,7 @@
 //! | time stepping, dt criteria | [`integrate`], [`sim`] |
 //! | Eqs. (26)–(28) drag smoothing, fits, conversion; modes; figures | [`analysis`] |
 //! | the paper's study (`fibersph paper`) | [`paper`] |
+//! | studies of several runs: keep, resume, side by side | [`study`] |
 //! | the exact start-up channel flow (`fibersph validate channel`) | [`validate::channel`] |
 //!
 //! The library never prints: it logs through `tracing` and reports progress through a
@@ -42,6 +43,7 @@ pub mod particles;
 pub mod pool;
 pub mod run;
 pub mod sim;
+pub mod study;
 pub mod validate;
 
 pub use error::{Divergence, Error};

@@ -7,8 +7,9 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use fibersph::case::{self, LoadedCase};
 use fibersph::output::runinfo;
+use fibersph::pool::on_pool;
 use fibersph::run::{self, Progress, RunConfig};
-use fibersph::{bench, validate, Error};
+use fibersph::{bench, study, validate, Error};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -308,15 +309,6 @@ fn set_threads(threads: Option<usize>) -> Result<usize> {
             .context("setting up the thread pool")?;
     }
     Ok(rayon::current_num_threads())
-}
-
-/// Runs `f` on a worker of the global thread pool and waits for it: the parallel loops inside
-/// then start from a worker (work stealing) instead of handing every loop over from this
-/// thread and waiting for it (two wake-ups per loop, eight loops per step).
-fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    let mut out = None;
-    rayon::scope(|s| s.spawn(|_| out = Some(fibersph::pool::awake(f))));
-    out.expect("the pool ran the job")
 }
 
 fn load(spec: &str, set: &[String]) -> Result<LoadedCase> {
@@ -640,7 +632,8 @@ fn cmd_bench(
     Ok(0)
 }
 
-/// What became of one case of a study (`paper`, `validate timestep`).
+/// What became of one case of a study, for the command line: interruption and divergence
+/// reported, with their exit code.
 enum StudyCase {
     /// Finished earlier: kept.
     Kept,
@@ -649,14 +642,14 @@ enum StudyCase {
     Stopped(i32),
 }
 
-/// Runs one case of a study into `dir`: a finished run is kept, an interrupted one resumed
-/// from its checkpoint, otherwise `fresh()` gives the case to start.
+/// Runs one case of a study into `dir` ([`study::run_case`]), saying first what it does with
+/// it, with a progress bar.
 fn study_case(
     name: &str,
     dir: &Path,
     threads: usize,
     interrupt: &Arc<AtomicBool>,
-    fresh: impl FnOnce() -> Result<case::Case>,
+    fresh: impl FnOnce() -> Result<case::Case, Error>,
 ) -> Result<StudyCase> {
     study_case_with(name, dir, threads, interrupt, Reporter::new(), fresh)
 }
@@ -668,36 +661,24 @@ fn study_case_with(
     threads: usize,
     interrupt: &Arc<AtomicBool>,
     mut rep: Reporter,
-    fresh: impl FnOnce() -> Result<case::Case>,
+    fresh: impl FnOnce() -> Result<case::Case, Error>,
 ) -> Result<StudyCase> {
-    use fibersph::paper::{self, CaseState};
-    let cfg = RunConfig {
-        out_dir: dir.to_path_buf(),
+    let state = study::state_of(dir);
+    eprintln!("{name}: {}", state.doing());
+    let outcome = study::run_case(
+        dir,
+        state,
         threads,
-        interrupt: Some(interrupt.clone()),
-    };
-    let state = paper::state_of(dir);
-    eprintln!(
-        "{name}: {}",
-        match state {
-            CaseState::Done => "finished earlier, kept",
-            CaseState::Resume => "resuming from its checkpoint",
-            CaseState::Fresh => "running",
-        }
+        interrupt,
+        &mut |p| rep.update(p),
+        fresh,
     );
-    let result = match state {
-        CaseState::Done => return Ok(StudyCase::Kept),
-        CaseState::Resume => on_pool(|| run::resume(&cfg, &mut |p| rep.update(p))),
-        CaseState::Fresh => {
-            let case = fresh()?;
-            on_pool(|| run::run(&case, &cfg, &mut |p| rep.update(p)))
-        }
-    };
     rep.finish();
-    match result {
-        Ok(r) => Ok(StudyCase::Ran(Box::new(r))),
-        Err(e) => Ok(StudyCase::Stopped(report(Err(e), dir)?)),
-    }
+    Ok(match outcome? {
+        study::Outcome::Kept => StudyCase::Kept,
+        study::Outcome::Ran(r) => StudyCase::Ran(r),
+        study::Outcome::Stopped(e) => StudyCase::Stopped(report(Err(e), dir)?),
+    })
 }
 
 fn cmd_paper(
@@ -720,7 +701,7 @@ fn cmd_paper(
     set.extend(extra);
     if !figures_only {
         let interrupt = interrupt_flag();
-        let fresh = |name: &str| -> Result<case::Case> { Ok(load(name, &set)?.case) };
+        let fresh = |name: &str| -> Result<case::Case, Error> { Ok(case::load(name, &set)?.case) };
         let said = |name: &str, outcome: &StudyCase| {
             if let StudyCase::Ran(r) = outcome {
                 eprintln!(
@@ -741,47 +722,24 @@ fn cmd_paper(
                 }
             }
         } else {
-            // `jobs` workers, each with its own pool, take the cases in turn.
-            let per = (threads / jobs).max(1);
-            eprintln!("{jobs} cases at a time, {per} thread(s) each");
-            let next = std::sync::atomic::AtomicUsize::new(0);
-            let outcomes = Mutex::new(Vec::new());
-            std::thread::scope(|s| {
-                for _ in 0..jobs {
-                    s.spawn(|| {
-                        let pool = rayon::ThreadPoolBuilder::new()
-                            .num_threads(per)
-                            .build()
-                            .context("setting up a case's thread pool");
-                        loop {
-                            let i = next.fetch_add(1, Ordering::SeqCst);
-                            let Some(name) = paper::CASES.get(i) else {
-                                break;
-                            };
-                            if interrupt.load(Ordering::SeqCst) {
-                                break;
-                            }
-                            let outcome = match &pool {
-                                Ok(pool) => pool.install(|| {
-                                    let rep = Reporter::labelled(name);
-                                    let dir = out.join(name);
-                                    study_case_with(name, &dir, per, &interrupt, rep, || {
-                                        fresh(name)
-                                    })
-                                }),
-                                Err(e) => Err(anyhow::anyhow!("{e:#}")),
-                            };
-                            if let Ok(o) = &outcome {
-                                said(name, o);
-                            }
-                            outcomes.lock().expect("outcomes lock").push((i, outcome));
-                        }
-                    });
-                }
-            });
-            let mut outcomes = outcomes.into_inner().expect("outcomes lock");
-            outcomes.sort_by_key(|o| o.0);
-            for (_, outcome) in outcomes {
+            eprintln!(
+                "{jobs} cases at a time, {} thread(s) each",
+                (threads / jobs).max(1)
+            );
+            let outcomes =
+                study::side_by_side(paper::CASES.len(), jobs, threads, &interrupt, |i, per| {
+                    let name = paper::CASES[i];
+                    let rep = Reporter::labelled(name);
+                    let outcome =
+                        study_case_with(name, &out.join(name), per, &interrupt, rep, || {
+                            fresh(name)
+                        });
+                    if let Ok(o) = &outcome {
+                        said(name, o);
+                    }
+                    outcome
+                })?;
+            for outcome in outcomes.into_iter().flatten() {
                 if let StudyCase::Stopped(code) = outcome? {
                     return Ok(code);
                 }
@@ -984,20 +942,17 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
     }
 }
 
-/// Whether `dir` holds a run of a case other than `case` (compared as cases: keys added since,
-/// at their defaults, do not count); says so on stderr.
+/// Whether `dir` holds a run of a case other than `case` ([`study::holds_another_case`]);
+/// says so on stderr.
 fn holds_another_case(dir: &Path, case: &case::Case) -> bool {
-    let Ok(old) = std::fs::read_to_string(dir.join("case.toml")) else {
-        return false;
-    };
-    let same = case::parse(&old, "case.toml", &[]).is_ok_and(|c| c == *case);
-    if !same {
+    let other = study::holds_another_case(dir, case);
+    if other {
         eprintln!(
             "error: {} holds a run of another case; choose another --out or remove it",
             dir.display()
         );
     }
-    !same
+    other
 }
 
 /// `fibersph validate channel`: runs (or takes) the channel without a fiber and compares it

@@ -35,34 +35,8 @@ pub fn overrides(quick: bool, t_end: Option<f64>) -> Vec<String> {
     o
 }
 
-/// Where a case of the study stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CaseState {
-    /// Finished: kept as it is.
-    Done,
-    /// Started and stopped (checkpoint present): resumed.
-    Resume,
-    /// Not started (or nothing usable): run from the start.
-    Fresh,
-}
-
-/// The state of the case directory `dir`.
-pub fn state_of(dir: &Path) -> CaseState {
-    let status = std::fs::read_to_string(dir.join("run.json"))
-        .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-        .and_then(|v| v["status"].as_str().map(str::to_string));
-    match status.as_deref() {
-        Some("finished") => CaseState::Done,
-        _ if crate::output::checkpoint::dir_of(dir)
-            .join("state.ckpt")
-            .is_file() =>
-        {
-            CaseState::Resume
-        }
-        _ => CaseState::Fresh,
-    }
-}
+/// Where a case of the study stands (kept here for the callers of `paper::state_of`).
+pub use crate::study::{state_of, CaseState};
 
 /// One analysed case of the study.
 struct CaseRun {

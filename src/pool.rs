@@ -49,6 +49,16 @@ pub fn awake<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     })
 }
 
+/// Runs `f` on a worker of the current rayon pool (the global one outside any) and waits for
+/// it, the other workers held awake ([`awake`]): the parallel loops inside then start from a
+/// worker (work stealing) instead of handing every loop over from this thread and waiting for
+/// it (two wake-ups per loop, eight loops per step).
+pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let mut out = None;
+    rayon::scope(|s| s.spawn(|_| out = Some(awake(f))));
+    out.expect("the pool ran the job")
+}
+
 struct Release<'a>(&'a AtomicBool);
 
 impl Drop for Release<'_> {
