@@ -163,7 +163,7 @@ enum ValidateCase {
     /// the exact laminar start-up solution: the wall force every 0.05 s, the velocity profile,
     /// u_max/u_mean and the transverse agitation near the walls and in the core; a table and
     /// `channel.json` in the run directory. Exit 1 outside the tolerances. At dx = 1 mm
-    /// (the default) about 15–20 minutes on 2 cores; `--set domain.dx=2e-3` about 2.
+    /// (the default) about 15–20 minutes on 2 cores; `--set domain.dx=2e-3` about 2 minutes.
     Channel {
         /// Overrides, after the validation's own (time.t_end=1.5, output.vtk_every=0,
         /// output.profile_bins = H/dx).

@@ -8,10 +8,14 @@ fn builtin(name: &str, set: &[&str]) -> Case {
     case::parse(case::builtin(name).unwrap(), name, &set).unwrap()
 }
 
-/// The rigid 2.0 cm fiber at dx = 2 mm in a 0.2 m channel: once u_mean > 0.3 m/s the x-momentum
-/// balance of the fluid, M·(g − du_mean/dt) − drag_x − wall_force_x, averaged over 0.02 s, is
-/// below 5 % of the drag; and the drag is the pair force of the fluid (pressure + viscous +
-/// interparticle parts add up to it).
+/// The rigid 2.0 cm fiber at dx = 2 mm in a 0.2 m channel: the x-momentum balance of the
+/// fluid (`momentum_residual`: the driving force less the change of momentum, the drag and the
+/// wall force) closes to rounding in every row (reached: at most 3.7e-11 N/m against M g ≈
+/// 15 N/m and a drag of 3.5 N/m; tolerance 1e-8 N/m, so a force left out of the books — the
+/// drag of one of its 11 particles is ~0.3 N/m — fails); over the 0.02 s after u_mean passes
+/// 0.3 m/s the drag is its pressure and viscous parts (reached: equal to 1e-13 relative;
+/// tolerance 1e-9), and pressure dominates it, as for a plate normal to the flow (reached
+/// 99.96 %; asserted > 95 %).
 #[test]
 fn rigid_fiber_momentum_balance() {
     let case = builtin(
@@ -60,17 +64,24 @@ fn rigid_fiber_momentum_balance() {
     let t0 = fast[0][t];
     let window: Vec<&&Vec<f64>> = fast.iter().filter(|r| r[t] <= t0 + 0.02).collect();
     let drag = window.iter().map(|r| r[d]).sum::<f64>() / window.len() as f64;
-    let residual = window.iter().map(|r| r[res]).sum::<f64>() / window.len() as f64;
     assert!(drag > 1.0, "drag {drag} N/m");
-    assert!(
-        residual.abs() < 0.05 * drag,
-        "momentum residual {residual} N/m against drag {drag} N/m"
-    );
-    // The parts: pressure dominates the drag of a plate normal to the flow.
+    for r in &rows {
+        assert!(
+            r[res].abs() < 1e-8,
+            "momentum residual {} N/m at t = {} s (drag {} N/m)",
+            r[res],
+            r[t],
+            r[d]
+        );
+    }
     let pressure = window.iter().map(|r| r[dp]).sum::<f64>() / window.len() as f64;
     let viscous = window.iter().map(|r| r[dv]).sum::<f64>() / window.len() as f64;
     assert!(
-        pressure > 0.5 * drag && viscous.abs() < 0.5 * drag,
+        (pressure + viscous - drag).abs() < 1e-9 * drag,
+        "pressure {pressure} + viscous {viscous} against drag {drag}"
+    );
+    assert!(
+        pressure > 0.95 * drag,
         "pressure {pressure}, viscous {viscous}, drag {drag}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
