@@ -8,8 +8,8 @@ use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
-use crate::integrate::DtControl;
-use crate::neighbors::pairs::{displacement, ImageWalls, Moved, PairBands};
+use crate::integrate::{self, DtControl};
+use crate::neighbors::pairs::{ImageWalls, PairBands};
 use crate::neighbors::CellGrid;
 use crate::particles::{Kind, Particles, PermuteScratch};
 use rayon::prelude::*;
@@ -22,11 +22,7 @@ const CELL_REACH: usize = 2;
 /// when two particles may have closed the skin (see [`crate::neighbors::pairs::Moved`]).
 pub const SKIN_OVER_H: f64 = 0.15;
 
-/// Particles per task of the per-particle passes of a step (each task a plain loop). The
-/// passes are per particle (with only max and min reductions), so the split does not change
-/// the results; 1024 measured best on the 9,000-particle demo on 2 threads (2048, 4096 and two
-/// tasks per thread were 10–40 % slower in these passes).
-const CHUNK: usize = 1024;
+use crate::integrate::CHUNK;
 
 /// Largest fiber segment stretch |r/r⁰ − 1| before the run stops.
 const MAX_STRETCH: f64 = 0.05;
@@ -640,7 +636,6 @@ impl Simulation {
         let dt = self.dt;
         let length = self.case.domain.length;
         let (rho0, c2) = (self.model.rho0, self.model.c2);
-        let chunk = CHUNK;
         // The walls at y = 0 and H are impermeable: a fluid particle that the drift takes
         // through one is reflected back (position and normal velocity). With mirror walls a
         // wall is a symmetry plane of the particle set, and the reflected particle is the
@@ -648,63 +643,14 @@ impl Simulation {
         let reflect = self.case.fluid.enabled.then_some(self.case.domain.height);
         // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
         //    pair list was built.
-        let moved = {
-            let p = &mut self.particles;
-            let (x0, y0) = self.pairs.origin();
-            let shift = self.pairs.shift();
-            let listed = x0.len() == p.x.len();
-            // Chunks with a plain loop each: the per-chunk state stays in registers.
-            let moved = (
-                p.x.par_chunks_mut(chunk),
-                p.y.par_chunks_mut(chunk),
-                p.vx.par_chunks_mut(chunk),
-                p.vy.par_chunks_mut(chunk),
-                p.ax.par_chunks(chunk),
-                p.ay.par_chunks(chunk),
-                p.kind.par_chunks(chunk),
-            )
-                .into_par_iter()
-                .enumerate()
-                .map(|(c, (xs, ys, vxs, vys, axs, ays, kinds))| {
-                    let mut m = Moved::NONE;
-                    let base = c * chunk;
-                    for k in 0..xs.len() {
-                        if kinds[k] == Kind::Wall {
-                            continue;
-                        }
-                        vxs[k] += 0.5 * dt * axs[k];
-                        vys[k] += 0.5 * dt * ays[k];
-                        xs[k] = wrap(xs[k] + dt * vxs[k], length);
-                        ys[k] += dt * vys[k];
-                        if let Some(height) = reflect {
-                            if kinds[k] == Kind::Fluid {
-                                (ys[k], vys[k]) = reflect_at_walls(ys[k], vys[k], height);
-                            }
-                        }
-                        if listed {
-                            let i = base + k;
-                            let (dx, dy) = displacement(xs[k], ys[k], x0[i], y0[i], length);
-                            if kinds[k] == Kind::Fluid {
-                                m.add_fluid(dx, dy, shift);
-                            } else {
-                                m.add_other(dx, dy);
-                            }
-                        }
-                    }
-                    m
-                })
-                // Max and min only: the same result on any number of threads.
-                .reduce(|| Moved::NONE, Moved::join);
-            // No list yet (or another particle count): build one.
-            if listed {
-                moved
-            } else {
-                Moved {
-                    fluid2: f64::INFINITY,
-                    ..Moved::NONE
-                }
-            }
-        };
+        let moved = integrate::kick_drift(
+            &mut self.particles,
+            dt,
+            length,
+            reflect,
+            self.pairs.origin(),
+            self.pairs.shift(),
+        );
         self.t += dt;
         self.step += 1;
         // Without fluid there are no pair interactions: no neighbor search, no density.
@@ -719,41 +665,7 @@ impl Simulation {
         //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
         self.density_pass(0.5 * dt);
         lap(&mut t0, &mut self.times.density);
-        {
-            let p = &mut self.particles;
-            let d = &self.density_rates;
-            (
-                p.rho.par_chunks_mut(chunk),
-                p.p.par_chunks_mut(chunk),
-                p.vx.par_chunks_mut(chunk),
-                p.vy.par_chunks_mut(chunk),
-                p.p_over_rho2.par_chunks_mut(chunk),
-                p.inv_rho.par_chunks_mut(chunk),
-                p.ax.par_chunks(chunk),
-                p.ay.par_chunks(chunk),
-                p.kind.par_chunks(chunk),
-            )
-                .into_par_iter()
-                .enumerate()
-                .for_each(|(c, (rho, pp, vx, vy, por2, irho, ax, ay, kind))| {
-                    let d = &d[c * chunk..c * chunk + rho.len()];
-                    for k in 0..rho.len() {
-                        if kind[k] == Kind::Wall {
-                            // Wall particles keep ρ and p (Adami walls set both later).
-                            irho[k] = 1.0 / rho[k];
-                            por2[k] = pp[k] * irho[k] * irho[k];
-                            continue;
-                        }
-                        // Fluid and fiber particles (SPH particles both): Eq. (9), Eq. (11).
-                        rho[k] += dt * d[k];
-                        pp[k] = eos::pressure(rho[k], rho0, c2);
-                        irho[k] = 1.0 / rho[k];
-                        por2[k] = pp[k] * irho[k] * irho[k];
-                        vx[k] += 0.5 * dt * ax[k];
-                        vy[k] += 0.5 * dt * ay[k];
-                    }
-                });
-        }
+        integrate::advance_density(&mut self.particles, &self.density_rates, dt, rho0, c2);
         if self.case.fluid.volume_correction {
             self.correct_volume();
         }
@@ -762,82 +674,25 @@ impl Simulation {
         lap(&mut t0, &mut self.times.integrate);
         self.evaluate(g)?;
         let mut t0 = std::time::Instant::now();
-        // 4. Kick: v^{n+1} = v* + ½Δt (a^{n+1} − a^n); guards.
-        let guards = &self.case.guards;
-        let (dmin, dmax) = (guards.density_min * rho0, guards.density_max * rho0);
-        let height = self.case.domain.height;
-        let porous = self.porous;
-        let p = &mut self.particles;
-        let rates = &self.rates;
-        let (xs, ys, ids) = (&p.x, &p.y, &p.id);
-        // Per chunk: max |v|², max |a|², the breach of the smallest particle id.
-        type Bad = Option<(u32, usize, Breach)>;
-        let first = |a: Bad, b: Bad| match (a, b) {
-            (Some(x), Some(y)) => Some(if x.0 <= y.0 { x } else { y }),
-            (x, None) => x,
-            (None, y) => y,
+        // 4. Kick: v^{n+1} = v* + ½Δt (a^{n+1} − a^n); porous damping; guards.
+        let guards = integrate::Guards {
+            density_min: self.case.guards.density_min * rho0,
+            density_max: self.case.guards.density_max * rho0,
+            rho0,
+            height: self.case.domain.height,
         };
-        let (v2, a2, bad) = (
-            p.vx.par_chunks_mut(chunk),
-            p.vy.par_chunks_mut(chunk),
-            p.ax.par_chunks_mut(chunk),
-            p.ay.par_chunks_mut(chunk),
-            p.rho.par_chunks(chunk),
-            p.kind.par_chunks(chunk),
-        )
-            .into_par_iter()
-            .enumerate()
-            .map(|(c, (vx, vy, ax, ay, rho, kind))| {
-                let base = c * chunk;
-                let (mut v2, mut a2, mut bad): (f64, f64, Bad) = (0.0, 0.0, None);
-                for k in 0..vx.len() {
-                    if kind[k] == Kind::Wall {
-                        continue;
-                    }
-                    let i = base + k;
-                    let r = &rates[i];
-                    let fluid = kind[k] == Kind::Fluid;
-                    vx[k] += 0.5 * dt * (r.ax - ax[k]);
-                    vy[k] += 0.5 * dt * (r.ay - ay[k]);
-                    (ax[k], ay[k]) = (r.ax, r.ay);
-                    // Eq. (23): implicit damping of u_y in the porous layer.
-                    if let Some(layer) = &porous {
-                        if fluid && layer.contains(xs[i]) {
-                            vy[k] = layer.damp(vy[k], vx[k].hypot(vy[k]), dt);
-                        }
-                    }
-                    let y = ys[i];
-                    let breach = if !(xs[i].is_finite()
-                        && y.is_finite()
-                        && vx[k].is_finite()
-                        && vy[k].is_finite()
-                        && rho[k].is_finite())
-                    {
-                        Some(Breach::NonFinite)
-                    } else if !(rho[k] >= dmin && rho[k] <= dmax) {
-                        Some(Breach::DensityOutOfBand {
-                            ratio: rho[k] / rho0,
-                        })
-                    } else if fluid && !(y >= 0.0 && y <= height) {
-                        Some(Breach::CrossedWall { y })
-                    } else {
-                        None
-                    };
-                    if let Some(b) = breach {
-                        bad = first(bad, Some((ids[i], i, b)));
-                    }
-                    v2 = v2.max(vx[k] * vx[k] + vy[k] * vy[k]);
-                    a2 = a2.max(r.ax * r.ax + r.ay * r.ay);
-                }
-                (v2, a2, bad)
-            })
-            .reduce(
-                || (0.0, 0.0, None),
-                |a, b| (f64::max(a.0, b.0), f64::max(a.1, b.1), first(a.2, b.2)),
-            );
-        if let Some((_, i, breach)) = bad {
-            return Err(self.divergence(i, breach));
-        }
+        let porous = self.porous;
+        let extremes = integrate::kick(
+            &mut self.particles,
+            &self.rates,
+            dt,
+            porous.as_ref(),
+            guards,
+        );
+        let integrate::Extremes { v2, a2 } = match extremes {
+            Ok(e) => e,
+            Err((i, breach)) => return Err(self.divergence(i, breach)),
+        };
         // 5. Particle shifting (an option; off in the paper's scheme).
         let f = &self.case.fluid;
         if f.enabled && (f.shifting > 0.0 || f.background_pressure > 0.0) {
