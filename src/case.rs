@@ -1352,6 +1352,27 @@ impl Case {
             })
             .collect();
         let fluid_on = usize::from(self.fluid.enabled);
+        // Steps: the time step along the run with the flow accelerating freely, u(t) = ∫g dt
+        // (capped at the laminar centreline velocity); a drag slows the flow, and so a run
+        // takes fewer (paper-flex-8.0 at dx = 1 mm: 1.75 M estimated, about 1.7 M taken;
+        // at the end speed throughout it was 2.01 M).
+        let steps_estimate = match self.time.dt {
+            DtSetting::Fixed(dt) => (self.time.t_end / dt).ceil() as u64,
+            DtSetting::Auto(_) => {
+                let n = 2000;
+                let span = self.time.t_end / n as f64;
+                let g = &self.body_force.g_x;
+                let (mut u, mut steps) = (0.0f64, 0.0);
+                for i in 0..n {
+                    let (t0, t1) = (i as f64 * span, (i + 1) as f64 * span);
+                    let du = 0.5 * (g.at(t0) + g.at(t1)) * span;
+                    let u_mid = (u + 0.5 * du).abs().min(laminar);
+                    steps += span / dtc.next(u_mid, g_max).0;
+                    u += du;
+                }
+                steps.ceil() as u64
+            }
+        };
         Derived {
             n_fluid: nx * ny * fluid_on,
             n_wall: match self.walls.model {
@@ -1371,7 +1392,7 @@ impl Case {
             dt_force: force,
             dt,
             binding,
-            steps_estimate: (self.time.t_end / dt).ceil() as u64,
+            steps_estimate,
         }
     }
 }
@@ -1443,6 +1464,8 @@ pub struct Derived {
     /// The time step at the start (auto: the smallest limit at u_ref and g_max) [s].
     pub dt: f64,
     pub binding: DtLimit,
+    /// Steps to t_end with the time step along a freely accelerating flow (an upper bound
+    /// where a drag slows the flow) [-].
     pub steps_estimate: u64,
     /// Half the smallest fiber stability limit [s] (∞ without fibers).
     pub dt_fiber: f64,
@@ -1481,6 +1504,24 @@ mod tests {
             let again = parse(&c.to_toml(), name, &[]).unwrap();
             assert_eq!(c, again, "{name}");
         }
+    }
+
+    /// The step estimate of a paper case is the acoustic limit integrated along the free
+    /// acceleration: (c T + ∫u dt)/(cfl h) with u = 0.8 t + 1.5 t² to 3 s, then + 9.8 m/s²
+    /// (∫u dt = 37.9 m over 4 s): 1,751,600 steps at dx = 1 mm; a fixed dt gives T/dt.
+    #[test]
+    fn step_estimate_follows_the_accelerating_flow() {
+        let c = parse(builtin("paper-flex-8.0").unwrap(), "paper-flex-8.0", &[]).unwrap();
+        let exact = (100.0 * 4.0 + 37.9) / (0.25 * 1e-3);
+        let est = c.derived().steps_estimate as f64;
+        assert!((est / exact - 1.0).abs() < 1e-5, "{est} against {exact}");
+        let fixed = parse(
+            builtin("paper-flex-8.0").unwrap(),
+            "paper-flex-8.0",
+            &["time.dt=1e-6".to_string()],
+        )
+        .unwrap();
+        assert_eq!(fixed.derived().steps_estimate, 4_000_000);
     }
 
     #[test]

@@ -552,7 +552,10 @@ fn cmd_check(spec: String, set: Vec<String>) -> Result<i32> {
         d.dt_acoustic, d.dt_viscous, d.dt_force, d.dt_fiber
     );
     println!("  dt               {:.4e} s ({})", d.dt, d.binding.name());
-    println!("  steps            about {}", d.steps_estimate);
+    println!(
+        "  steps            about {} (dt along the freely accelerating flow; a drag slows it: fewer)",
+        d.steps_estimate
+    );
     for (i, f) in d.fibers.iter().enumerate() {
         println!(
             "  fiber {i}          {} particles, spacing {:.4e} m, EI {:.4e} J m, EA {:.4e} N",

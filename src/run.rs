@@ -385,6 +385,27 @@ pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<Ru
     drive(&case, cfg, sim, w, clock, info, last, progress)
 }
 
+/// Records in `info` what this call of the time loop did, whichever way it ended: the steps
+/// and time reached, the wall time since `started`, the particle updates per second of the
+/// steps since `first_step` (`n_moving` particles), the phase times, the pair-list builds,
+/// the peak memory and the end time.
+fn account(info: &mut RunInfo, sim: &Simulation, started: Instant, first_step: u64, n_moving: f64) {
+    let wall_s = started.elapsed().as_secs_f64();
+    let steps_here = (sim.steps() - first_step) as f64;
+    info.steps = sim.steps();
+    info.t = sim.time();
+    info.wall_s = wall_s;
+    info.particle_updates_per_s = if wall_s > 0.0 {
+        n_moving * steps_here / wall_s
+    } else {
+        0.0
+    };
+    info.phase_s = sim.phase_times();
+    info.pair_list_builds = sim.pair_list_builds();
+    info.peak_memory_bytes = runinfo::peak_memory_bytes();
+    info.ended = Some(runinfo::now_utc());
+}
+
 #[allow(clippy::too_many_arguments)]
 fn drive(
     case: &Case,
@@ -440,10 +461,7 @@ fn drive(
             }
             info.status = Status::Diverged;
             info.divergence = Some(div.clone());
-            info.steps = sim.steps();
-            info.t = sim.time();
-            info.wall_s = started.elapsed().as_secs_f64();
-            info.ended = Some(runinfo::now_utc());
+            account(&mut info, &sim, started, first_step, n_moving);
             let _ = info.write(dir);
             if let Ok(p) = snap {
                 tracing::warn!("state at the divergence written to {}", p.display());
@@ -504,10 +522,7 @@ fn drive(
         {
             let path = write_checkpoint(case, &sim, &w, &clock, dir)?;
             info.status = Status::Interrupted;
-            info.steps = sim.steps();
-            info.t = sim.time();
-            info.wall_s = started.elapsed().as_secs_f64();
-            info.ended = Some(runinfo::now_utc());
+            account(&mut info, &sim, started, first_step, n_moving);
             info.write(dir)
                 .map_err(|e| Error::io(dir.join("run.json"), e))?;
             return Err(Error::Interrupted {
@@ -526,13 +541,6 @@ fn drive(
         clock.snapped_at_end = true;
     }
     write_checkpoint(case, &sim, &w, &clock, dir)?;
-    let wall_s = started.elapsed().as_secs_f64();
-    let steps_here = (sim.steps() - first_step) as f64;
-    let ups = if wall_s > 0.0 {
-        n_moving * steps_here / wall_s
-    } else {
-        0.0
-    };
     if !sim.fibers().is_empty() {
         let summary = fiber_summary(&sim, &w.tip_history);
         write_atomic(
@@ -544,16 +552,10 @@ fn drive(
         .map_err(|e| Error::io(dir.join("summary.json"), e))?;
     }
     info.status = Status::Finished;
-    info.steps = sim.steps();
-    info.t = sim.time();
-    info.wall_s = wall_s;
-    info.particle_updates_per_s = ups;
-    info.phase_s = sim.phase_times();
-    info.pair_list_builds = sim.pair_list_builds();
-    info.peak_memory_bytes = runinfo::peak_memory_bytes();
-    info.ended = Some(runinfo::now_utc());
+    account(&mut info, &sim, started, first_step, n_moving);
     info.write(dir)
         .map_err(|e| Error::io(dir.join("run.json"), e))?;
+    let (wall_s, ups) = (info.wall_s, info.particle_updates_per_s);
     Ok(RunReport {
         out_dir: dir.clone(),
         steps: sim.steps(),

@@ -219,6 +219,22 @@ fn diverged_run_exits_with_code_3() {
         err.contains("diverged at t =") && err.contains("particle") && err.contains("blowup_"),
         "{err}"
     );
+    // run.json says what ran up to the divergence: the steps, a rate, the phase times.
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["status"], "diverged");
+    assert!(info["steps"].as_u64().unwrap() > 0, "{info}");
+    assert!(
+        info["particle_updates_per_s"].as_f64().unwrap() > 0.0,
+        "{info}"
+    );
+    for phase in ["density", "forces", "integrate"] {
+        assert!(
+            info["phase_s"][phase].as_f64().unwrap() > 0.0,
+            "{phase}: {info}"
+        );
+    }
+    assert!(info["ended"].is_string(), "{info}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
