@@ -868,11 +868,27 @@ fn whole_multiple(a: f64, dx: f64) -> bool {
 
 impl Case {
     /// Checks every value against its allowed range; errors name `source_name` and the key.
+    /// The sections are checked in the order of the case file; the first error is returned.
     pub fn validate(&self, source_name: &str) -> Result<(), CaseError> {
         let c = Checker { source_name };
         if self.version != CASE_VERSION {
             return Err(c.fail("version", self.version, format!("must be {CASE_VERSION}")));
         }
+        self.check_domain(&c)?;
+        self.check_fluid(&c)?;
+        self.check_walls(&c)?;
+        self.check_forces(&c)?;
+        self.check_porous(&c)?;
+        self.check_time(&c)?;
+        self.check_output(&c)?;
+        self.check_load(&c)?;
+        self.check_fibers(&c)?;
+        self.check_guards(&c)?;
+        self.check_combined(&c)
+    }
+
+    /// Checks the domain: spacing, size (whole multiples of dx), lattice size, smoothing length.
+    fn check_domain(&self, c: &Checker) -> Result<(), CaseError> {
         let d = &self.domain;
         c.positive("domain.dx", d.dx)?;
         c.positive("domain.length", d.length)?;
@@ -911,6 +927,11 @@ impl Case {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// Checks the fluid and its options (the background pressure against the largest time step).
+    fn check_fluid(&self, c: &Checker) -> Result<(), CaseError> {
         let f = &self.fluid;
         c.positive("fluid.density", f.density)?;
         c.positive("fluid.viscosity", f.viscosity)?;
@@ -960,6 +981,12 @@ impl Case {
                 "allowed only with walls.model = \"mirror\" (built and measured with mirror walls only)",
             ));
         }
+        Ok(())
+    }
+
+    /// Checks the walls.
+    fn check_walls(&self, c: &Checker) -> Result<(), CaseError> {
+        let d = &self.domain;
         let min_rows = 3u32.max((2.0 * d.h_over_dx - 1e-9).ceil() as u32);
         if self.walls.rows < min_rows || self.walls.rows > 10 {
             return Err(c.fail(
@@ -968,6 +995,11 @@ impl Case {
                 format!("allowed range [{min_rows}, 10] (rows·dx must cover the support 2h)"),
             ));
         }
+        Ok(())
+    }
+
+    /// Checks Eq. (13) and the body force (Eq. 2).
+    fn check_forces(&self, c: &Checker) -> Result<(), CaseError> {
         let co = &self.cohesion;
         c.within("cohesion.strength", co.strength, 0.0, 1e6, false)?;
         c.within("cohesion.k", co.k, 0.0, 2.0, true)?;
@@ -977,6 +1009,12 @@ impl Case {
         if !self.body_force.g_y.is_finite() {
             return Err(c.fail("body_force.g_y", self.body_force.g_y, "must be finite"));
         }
+        Ok(())
+    }
+
+    /// Checks the porous layer (its values must be numbers also when it is off).
+    fn check_porous(&self, c: &Checker) -> Result<(), CaseError> {
+        let d = &self.domain;
         let po = &self.porous;
         if po.enabled {
             c.within("porous.x_start", po.x_start, 0.0, d.length, false)?;
@@ -1011,6 +1049,13 @@ impl Case {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Checks the time keys (a fixed dt within the acoustic limit).
+    fn check_time(&self, c: &Checker) -> Result<(), CaseError> {
+        let f = &self.fluid;
+        let h = self.h();
         let t = &self.time;
         c.positive("time.t_end", t.t_end)?;
         c.within("time.cfl", t.cfl, 0.0, 1.0, true)?;
@@ -1029,6 +1074,11 @@ impl Case {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Checks the output keys.
+    fn check_output(&self, c: &Checker) -> Result<(), CaseError> {
         let o = &self.output;
         c.positive("output.sample_every", o.sample_every)?;
         c.within("output.vtk_every", o.vtk_every, 0.0, f64::MAX, false)?;
@@ -1047,6 +1097,12 @@ impl Case {
                 "allowed range [0, 10000]",
             ));
         }
+        Ok(())
+    }
+
+    /// Checks that the domain is not empty, and the validation loads.
+    fn check_load(&self, c: &Checker) -> Result<(), CaseError> {
+        let d = &self.domain;
         if !self.fluid.enabled && self.fiber.is_empty() {
             return Err(c.fail(
                 "fluid.enabled",
@@ -1084,6 +1140,12 @@ impl Case {
                 "must be finite",
             ));
         }
+        Ok(())
+    }
+
+    /// Checks each fiber: its keys, its particle count and spacing, where it lies.
+    fn check_fibers(&self, c: &Checker) -> Result<(), CaseError> {
+        let d = &self.domain;
         let band = self.walls.rows as f64 * d.dx;
         for (i, fc) in self.fiber.iter().enumerate() {
             let key = |k: &str| format!("fiber[{i}].{k}");
@@ -1178,12 +1240,22 @@ impl Case {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Checks the guards.
+    fn check_guards(&self, c: &Checker) -> Result<(), CaseError> {
         let g = &self.guards;
         c.within("guards.density_min", g.density_min, 0.0, 1.0, true)?;
         if g.density_min >= 1.0 {
             return Err(c.fail("guards.density_min", g.density_min, "allowed range (0, 1)"));
         }
         c.within("guards.density_max", g.density_max, 1.0, 10.0, true)?;
+        Ok(())
+    }
+
+    /// Checks what the keys give together: the Mach number, a fixed dt within the fiber limit, a finite positive time step.
+    fn check_combined(&self, c: &Checker) -> Result<(), CaseError> {
         if self.fluid.enabled {
             let u = self.derived().u_ref;
             if u > self.fluid.sound_speed {
