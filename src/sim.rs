@@ -1,15 +1,16 @@
 //! The simulation state and one time step: drift, neighbor search, walls, fluid rates, kick,
 //! guards (see [`crate::integrate`] for the scheme).
 
+use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::boundary::periodic::wrap;
 use crate::boundary::porous::PorousLayer;
-use crate::boundary::walls::{self, MirrorWalls, WallModel};
+use crate::boundary::walls::{self, WallModel};
 use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::{self, DtControl};
-use crate::neighbors::pairs::{ImageWalls, PairBands};
+use crate::neighbors::pairs::PairBands;
 use crate::neighbors::CellGrid;
 use crate::particles::{Kind, Particles, PermuteScratch};
 use rayon::prelude::*;
@@ -63,7 +64,7 @@ pub fn reflect_at_walls(y: f64, vy: f64, height: f64) -> (f64, f64) {
     if y < 0.0 {
         (-y, -vy)
     } else if y > height {
-        (2.0 * height - y, -vy)
+        (image_y(height, y), -vy)
     } else {
         (y, vy)
     }
@@ -465,8 +466,8 @@ impl Simulation {
         (self.case.body_force.g_x.at(t), self.case.body_force.g_y)
     }
 
-    fn image_walls(&self) -> Option<ImageWalls> {
-        self.model.mirror.map(|w| ImageWalls { height: w.height })
+    fn image_walls(&self) -> Option<MirrorWalls> {
+        self.model.mirror
     }
 
     /// Sorts the particles by cell and lists the pairs anew (without fluid there are no

@@ -43,16 +43,8 @@ pub enum WallModel {
     Particles,
 }
 
-/// Mirror walls at y = 0 and y = `height`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MirrorWalls {
-    /// H [m].
-    pub height: f64,
-    /// g_y [m/s²] for the hydrostatic correction of the image pressure.
-    pub g_y: f64,
-    /// Factor on Eq. (13) for image partners (1 or 0).
-    pub cohesion: f64,
-}
+/// The mirror walls' geometry (defined with it).
+pub use super::mirror::MirrorWalls;
 
 /// Per-particle boundary state written by [`update_wall_states`].
 #[derive(Debug, Clone, Copy, Default)]

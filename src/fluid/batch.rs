@@ -20,7 +20,7 @@
 
 use super::rates::{density_pair, pair_force, total, wall_y, SideFields};
 use super::{diffusion, FluidModel};
-use crate::boundary::walls::MirrorWalls;
+use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::INDEX;
 use std::sync::OnceLock;
@@ -370,7 +370,7 @@ fn density_images_body<const DIFFUSION: bool>(
         let e = images[k];
         let b = clamp(e & INDEX, n);
         let dx = min_image(x[a] - x[b], length);
-        let dy = y[a] - (2.0 * wall_y(e, walls) - y[b]);
+        let dy = y[a] - image_y(wall_y(e, walls), y[b]);
         let (c, fw) = density_pair(m, vx[a] - vx[b], vy[a] + vy[b], dx, dy, half_dt);
         out[k] = if DIFFUSION {
             mass[b] * (c + inv_rho[b] * diffusion::pair(coef, rho[a], rho[b], fw))
@@ -435,7 +435,7 @@ pub(super) fn image_force<const COHESION: bool>(
     let b = clamp(e & INDEX, n);
     let wy = wall_y(e, walls);
     let dx = min_image(x[a] - x[b], length);
-    let dy = y[a] - (2.0 * wy - y[b]);
+    let dy = y[a] - image_y(wy, y[b]);
     let img = s.image(b, y[b], wy, walls);
     total(&pair_force::<COHESION>(
         m,

@@ -31,7 +31,7 @@ pub struct FluidModel {
     /// The density-diffusion coefficient 2δhc of δ-SPH [m³/s] ([`diffusion`]); 0 = off.
     pub diffusion: f64,
     /// Mirror-image walls at y = 0 and y = H, if the case uses them.
-    pub mirror: Option<crate::boundary::walls::MirrorWalls>,
+    pub mirror: Option<crate::boundary::mirror::MirrorWalls>,
     /// The instruction set of the pair loops ([`batch`]; the results do not depend on it).
     pub isa: batch::Isa,
     /// The mass [kg per m of depth] of every fluid particle, when all have the same one and

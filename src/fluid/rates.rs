@@ -14,7 +14,7 @@
 use super::batch::{self, Fields};
 #[cfg_attr(feature = "f32-pairs", allow(unused_imports))]
 use super::{continuity, momentum, FluidModel};
-use crate::boundary::walls::MirrorWalls;
+use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::{Band, PairBands, Window, IMAGE_TOP, INDEX, SPECIAL};
 use crate::particles::{Kind, Particles};
@@ -442,7 +442,7 @@ pub fn compute_vorticity(
                 for &e in band.images(a) {
                     let b = (e & INDEX) as usize;
                     let dx = min_image(x[a] - x[b], length);
-                    let dy = y[a] - (2.0 * wall_y(e, walls) - y[b]);
+                    let dy = y[a] - image_y(wall_y(e, walls), y[b]);
                     let r = (dx * dx + dy * dy).max(1e-300).sqrt();
                     let f = m.kernel.dw_dr(r) / r;
                     acc += volume(b) * ((-vy[b] - vy[a]) * dx - (-vx[b] - vx[a]) * dy) * f;

@@ -27,6 +27,7 @@
 
 use super::rates::wall_y;
 use super::FluidModel;
+use crate::boundary::mirror::image_y;
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::{Band, PairBands, Window, INDEX};
 use crate::particles::Particles;
@@ -102,7 +103,7 @@ pub fn gradients(
                 for &e in band.images(a) {
                     let b = (e & INDEX) as usize;
                     let dx = min_image(x[a] - x[b], length);
-                    let dy = y[a] - (2.0 * wall_y(e, walls) - y[b]);
+                    let dy = y[a] - image_y(wall_y(e, walls), y[b]);
                     let r = (dx * dx + dy * dy).sqrt();
                     if r >= support || r == 0.0 {
                         continue;

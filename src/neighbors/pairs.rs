@@ -20,6 +20,7 @@
 //! that sees them only; they are listed per particle in a second list with a flag for the wall.
 
 use super::{min_image, CellGrid, Span};
+use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
@@ -234,12 +235,6 @@ impl Moved {
     }
 }
 
-/// Mirror walls for the image list: the channel height [m].
-#[derive(Debug, Clone, Copy)]
-pub struct ImageWalls {
-    pub height: f64,
-}
-
 /// The half pair list (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct PairBands {
@@ -340,7 +335,7 @@ impl PairBands {
         p: &Particles,
         x: &[f64],
         y: &[f64],
-        walls: Option<ImageWalls>,
+        walls: Option<MirrorWalls>,
     ) {
         let n = p.len();
         let (_, rows) = grid.dims();
@@ -410,7 +405,7 @@ impl PairBands {
                         continue;
                     }
                     let images = &mut band.images;
-                    grid.for_each_near(xa, 2.0 * wall_y - ya, x, y, |b, _, _, _| {
+                    grid.for_each_near(xa, image_y(wall_y, ya), x, y, |b, _, _, _| {
                         if kind[b] == Kind::Fluid {
                             images.push(b as u32 | flag);
                         }
@@ -452,7 +447,7 @@ impl PairBands {
         y: &[f64],
         support: f64,
         length: f64,
-        walls: Option<ImageWalls>,
+        walls: Option<MirrorWalls>,
     ) -> Vec<(usize, usize)> {
         use std::collections::HashSet;
         let mut real = HashSet::new();
@@ -489,7 +484,7 @@ impl PairBands {
                 }
                 for (wall_y, flag) in [(0.0, 0), (w.height, IMAGE_TOP)] {
                     let dx = min_image(x[a] - x[b], length);
-                    let dy = y[a] - (2.0 * wall_y - y[b]);
+                    let dy = y[a] - image_y(wall_y, y[b]);
                     if dx * dx + dy * dy < s2 && !images.contains(&(a, b as u32 | flag)) {
                         missing.push((a, b));
                     }
