@@ -27,8 +27,8 @@ mod tests {
     fn images_lie_across_the_wall() {
         assert_eq!(super::image_y(0.0, 0.002), -0.002);
         assert_eq!(super::image_y(0.09, 0.089), 0.091);
-        // An image of an image is the point itself.
+        // An image of an image is the point itself (to rounding).
         let y = 0.0371;
-        assert_eq!(super::image_y(0.09, super::image_y(0.09, y)), y);
+        assert!((super::image_y(0.09, super::image_y(0.09, y)) - y).abs() < 1e-15);
     }
 }
