@@ -1,21 +1,64 @@
 #!/usr/bin/env python3
 """The momentum budget of a channel run with a fiber (docs/fluid-fidelity.md).
 
-Usage: momentum_budget.py RUN_DIR CHANNEL_JSON
+Usage: momentum_budget.py RUN_DIR [CHANNEL_JSON]
 
-RUN_DIR: a run of a paper case (its series.csv); CHANNEL_JSON: the channel.json of a
-`fibersph validate channel` run of the same channel without the fiber (its exact wall force,
-every 0.05 s). Prints the fiber drag and the wall force at u_mean = 0.5, 1.0, 1.5 m/s, and
-at the caption times of Fig. 13 u_mean against the caption and the impulses to then, with
-the u_mean the walls took beyond the laminar no-fiber channel. Standard library only."""
+RUN_DIR: a run of a paper case (its series.csv and case.toml). The laminar no-fiber wall force
+is the exact start-up solution of u_t = g(t) + nu u_yy between no-slip walls (a sine series,
+computed here from the case's H, rho, mu and g_x table); or, with CHANNEL_JSON, the one in the
+channel.json of a `fibersph validate channel` run (its exact wall force every 0.05 s). Prints
+the fiber drag and the wall force at u_mean = 0.5, 1.0, 1.5 m/s, and at the caption times of
+Fig. 13 u_mean against the caption and the impulses to then, with the u_mean the walls took
+beyond the laminar no-fiber channel. Standard library only."""
 import bisect, csv, json, sys
 d = sys.argv[1]
 rows = list(csv.DictReader(open(d + '/series.csv')))
 col = lambda name: [float(r[k]) if r[k] else float('nan') for r in rows for k in r if k.startswith(name + ' [')]
 t, u, dr, wf = col('t'), col('u_mean'), col('drag_x'), col('wall_force_x')
-# The exact wall force from channel.json (every 0.05 s), interpolated linearly.
-ch = json.load(open(sys.argv[2]))
-ts = [0.0] + [c['t'] for c in ch['wall_force']]; ex = [0.0] + [c['exact'] for c in ch['wall_force']]
+
+def laminar_wall_force(case_toml, t_end, every=0.01, modes=4000, substeps=10):
+    """The exact wall force [N/m] of the channel started from rest (both walls, length L)."""
+    import math, re
+    text = open(case_toml).read()
+    def num(section, key):
+        sec = re.search(r'^\[' + section + r'\]\s*$(.*?)(?=^\[)', text + '\n[', re.S | re.M).group(1)
+        return float(re.search(r'^' + key + r'\s*=\s*([^#\n]+)', sec, re.M).group(1))
+    length, height = num('domain', 'length'), num('domain', 'height')
+    rho, mu = num('fluid', 'density'), num('fluid', 'viscosity')
+    sec = re.search(r'^\[body_force\]\s*$(.*?)(?=^\[)', text + '\n[', re.S | re.M).group(1)
+    g = re.search(r'^g_x\s*=\s*([^#\n]+)', sec, re.M).group(1).strip()
+    pts = json.loads(g) if g.startswith('[') else [[0.0, float(g)]]
+    def g_at(t):
+        if t <= pts[0][0]: return pts[0][1]
+        for (t0, g0), (t1, g1) in zip(pts, pts[1:]):
+            if t <= t1: return g0 + (g1 - g0) * (t - t0) / (t1 - t0)
+        return pts[-1][1]
+    nu = mu / rho
+    ns = range(1, 2 * modes, 2)
+    lam = [nu * (n * math.pi / height) ** 2 for n in ns]
+    b = [4.0 / (n * math.pi) for n in ns]
+    k = [n * math.pi / height for n in ns]
+    a = [0.0] * len(lam)
+    h = every / substeps
+    decay = [math.exp(-l * h) for l in lam]
+    ts, ex, t = [0.0], [0.0], 0.0
+    while t < t_end - 1e-12:
+        for _ in range(substeps):
+            g0, slope = g_at(t), (g_at(t + h) - g_at(t)) / h
+            for i, l in enumerate(lam):
+                e = decay[i]
+                a[i] = a[i] * e + b[i] * (g0 * (1 - e) / l + slope * (h / l - (1 - e) / (l * l)))
+            t += h
+        ts.append(t)
+        ex.append(2.0 * length * mu * sum(ai * ki for ai, ki in zip(a, k)))
+    return ts, ex
+
+if len(sys.argv) > 2:
+    # The exact wall force from channel.json (every 0.05 s), interpolated linearly.
+    ch = json.load(open(sys.argv[2]))
+    ts = [0.0] + [c['t'] for c in ch['wall_force']]; ex = [0.0] + [c['exact'] for c in ch['wall_force']]
+else:
+    ts, ex = laminar_wall_force(d + '/case.toml', t[-1] if t else 0.0)
 
 def exact(tt):
     i = min(max(bisect.bisect_left(ts, tt), 1), len(ts) - 1)
