@@ -216,3 +216,44 @@ fn pair_loops_do_not_depend_on_the_instruction_set() {
         }
     }
 }
+
+/// A uniform pressure exerts no net force on a body: adding the same pressure offset to every
+/// particle (through the density, Eq. 11) of a developed coupled flow must leave the fiber's
+/// drag unchanged. **Known fault, so ignored** (`cargo test --release -- --ignored` runs it):
+/// with the paper's scheme the drag moves by about −7e-3 N/m per Pa at dx = 2 mm and −8e-3 at
+/// 5 mm (this case: 5.443 N/m at t = 0.1 s, 3.624 with +220 Pa), the symmetric pressure term of
+/// Eq. (12) over the fiber's uneven neighbourhood not vanishing for a uniform pressure; the
+/// paper scheme's own mean pressure drifts and oscillates (158 Pa at 0.05 s, 79 Pa at 0.1 s,
+/// 220 Pa at 0.2 s at 2 mm), so its drag carries ±1 N/m from it (docs/fluid-fidelity.md). The
+/// tolerance is 1e-6 of the drag.
+#[test]
+#[ignore = "known fault: the fiber drag depends on a uniform pressure offset (docs/fluid-fidelity.md)"]
+fn a_uniform_pressure_offset_leaves_the_fiber_drag_unchanged() {
+    use fibersph::particles::Kind;
+    use fibersph::sim::Simulation;
+    let case = builtin(
+        "paper-flex-3.3",
+        &["domain.dx=5e-3", "fiber.0.length=0.035", "time.t_end=1"],
+    );
+    let mut sim = Simulation::new(&case);
+    while sim.time() < 0.1 {
+        sim.step().unwrap();
+    }
+    let state = sim.state();
+    let c2 = case.fluid.sound_speed.powi(2);
+    let drag_with = |offset: f64| {
+        let mut s = Simulation::restore(&case, state.clone());
+        for i in 0..s.particles.len() {
+            if s.particles.kind[i] != Kind::Wall {
+                s.particles.rho[i] += offset / c2;
+            }
+        }
+        s.step().unwrap();
+        s.sample().drag.unwrap().x
+    };
+    let (plain, offset) = (drag_with(0.0), drag_with(220.0));
+    assert!(
+        (offset - plain).abs() < 1e-6 * plain.abs(),
+        "drag {plain} N/m, with a uniform +220 Pa {offset} N/m"
+    );
+}
