@@ -148,7 +148,17 @@ fn resume_cli(dir: &Path, what: &str) {
 /// `interrupted`; `fibersph resume` then finishes the run.
 #[test]
 fn sigint_checkpoints_and_resume_finishes() {
-    let dir = tmpdir("sigint");
+    signal_checkpoints_and_resume_finishes("-INT");
+}
+
+/// SIGTERM (what a cluster scheduler sends at the end of a job's time) does the same.
+#[test]
+fn sigterm_checkpoints_and_resume_finishes() {
+    signal_checkpoints_and_resume_finishes("-TERM");
+}
+
+fn signal_checkpoints_and_resume_finishes(signal: &str) {
+    let dir = tmpdir(&format!("signal{signal}"));
     let mut child = spawn_small_channel(&dir, 1, &["time.t_end=0.3"]);
     // Wait for the run to be under way (a few series rows written).
     let start = std::time::Instant::now();
@@ -163,12 +173,12 @@ fn sigint_checkpoints_and_resume_finishes() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     let ok = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(ok.success());
     let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130));
+    assert_eq!(status.code(), Some(130), "after kill {signal}");
     let info: serde_json::Value = serde_json::from_slice(&read(&dir, "run.json")).unwrap();
     assert_eq!(info["status"], "interrupted");
     assert!(dir.join("checkpoint/state.ckpt").is_file());
