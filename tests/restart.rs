@@ -480,14 +480,19 @@ fn wall_clock_checkpoints_come_while_running() {
     let mut cfg = RunConfig::new(dir.clone(), 1);
     cfg.interrupt = Some(flag.clone());
     let started = std::time::Instant::now();
-    let mut seen: Vec<(u64, f64)> = Vec::new(); // (checkpoint step, wall time first seen)
-    let mut passed = std::collections::BTreeSet::new();
+    // The wall time of each step's progress call, which follows its checkpoint (if any) at once.
+    let mut at = std::collections::BTreeMap::new();
+    let mut seen: Vec<u64> = Vec::new(); // the steps of the checkpoints, in order
+    let mut modified = None;
+    let state = checkpoint::dir_of(&dir).join("state.ckpt");
     let _ = run::run(&case, &cfg, &mut |p| {
-        passed.insert(p.step);
-        if p.step % 50 == 0 {
+        at.insert(p.step, started.elapsed().as_secs_f64());
+        let m = std::fs::metadata(&state).and_then(|m| m.modified()).ok();
+        if m.is_some() && m != modified {
+            modified = m;
             if let Ok((ck, _, None)) = checkpoint::read_latest(&dir) {
-                if seen.last().map(|s| s.0) != Some(ck.sim.step) {
-                    seen.push((ck.sim.step, started.elapsed().as_secs_f64()));
+                if seen.last() != Some(&ck.sim.step) {
+                    seen.push(ck.sim.step);
                 }
             }
         }
@@ -495,17 +500,19 @@ fn wall_clock_checkpoints_come_while_running() {
             flag.store(true, Ordering::SeqCst);
         }
     });
-    assert!(seen.len() >= 4, "checkpoints seen: {seen:?}");
-    for &(step, _) in &seen {
-        assert!(
-            passed.contains(&step),
-            "checkpoint of step {step} never run"
-        );
-    }
-    // Successive checkpoints about 0.3 s of wall time apart (seen at most 50 steps late).
-    for w in seen.windows(2) {
-        let gap = w[1].1 - w[0].1;
-        assert!(gap > 0.2 && gap < 3.0, "{seen:?}");
+    assert!(seen.len() >= 4, "checkpoints seen at steps {seen:?}");
+    // Each of a step the run passed through, written when 0.3 s of wall time had passed since
+    // the one before (the write itself takes part of it).
+    let times: Vec<f64> = seen
+        .iter()
+        .map(|s| {
+            *at.get(s)
+                .unwrap_or_else(|| panic!("checkpoint of step {s} never run"))
+        })
+        .collect();
+    for w in times.windows(2) {
+        let gap = w[1] - w[0];
+        assert!(gap > 0.25 && gap < 3.0, "steps {seen:?} at {times:?} s");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 
