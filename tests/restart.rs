@@ -130,13 +130,18 @@ fn spawn_small_channel(dir: &Path, threads: usize, set: &[&str]) -> std::process
     cmd.stderr(std::process::Stdio::null()).spawn().unwrap()
 }
 
-/// `fibersph resume DIR` must succeed.
-fn resume_cli(dir: &Path, what: &str) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
+/// `fibersph resume DIR`, its exit status and output.
+fn resume_output(dir: &Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
         .arg("resume")
         .arg(dir)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+/// `fibersph resume DIR` must succeed.
+fn resume_cli(dir: &Path, what: &str) {
+    let out = resume_output(dir);
     assert!(
         out.status.success(),
         "{what}: {}",
@@ -391,11 +396,7 @@ fn resume_falls_back_to_the_previous_checkpoint_and_still_matches() {
     bytes[n / 2] ^= 0x40;
     std::fs::write(ck.join("state.ckpt"), &bytes).unwrap();
 
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .arg("resume")
-        .arg(&dir)
-        .output()
-        .unwrap();
+    let out = resume_output(&dir);
     let err_text = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err_text}");
     assert!(
@@ -411,11 +412,7 @@ fn resume_falls_back_to_the_previous_checkpoint_and_still_matches() {
     for f in ["state.ckpt", "prev.ckpt"] {
         std::fs::write(ck.join(f), b"FIBERSPH-CKPT\ngarbage").unwrap();
     }
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .arg("resume")
-        .arg(&dir)
-        .output()
-        .unwrap();
+    let out = resume_output(&dir);
     let err_text = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(err_text.contains("state.ckpt"), "{err_text}");
