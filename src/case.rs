@@ -343,6 +343,14 @@ pub struct Fluid {
     /// in the paper's channel at the default cfl); ρ0 c² is Adami et al.'s value.
     #[serde(default)]
     pub background_pressure: f64,
+    /// Uniform offset P0 added to the pressure of Eq. (11) [Pa], P = c²(ρ − ρ0) + P0: it
+    /// enters the momentum equation (unlike `background_pressure`). A uniform pressure moves
+    /// nothing in the continuum; in SPH it does, both ways: the one-step drag of a disordered
+    /// flow moves with it, and the square lattice at rest is unstable under it (measured in
+    /// docs/fluid-fidelity.md; a warning says so). Experimental. 0 = the paper's scheme.
+    /// Default 0. Range [0, ρ0 c²] (ρ0 c² = 1e7 Pa in the paper's channel).
+    #[serde(default)]
+    pub pressure_offset: f64,
     /// Rescale the densities after every step so that the particles' volumes Σ m/ρ stay at
     /// their value as set up (a closed, periodic channel with mirror walls; the fluid fills
     /// length × height, a fiber's particles add theirs): the mean pressure cannot drift [-].
@@ -628,6 +636,7 @@ impl Default for Fluid {
             density_diffusion: 0.0,
             shifting: 0.0,
             background_pressure: 0.0,
+            pressure_offset: 0.0,
             volume_correction: false,
         }
     }
@@ -971,6 +980,17 @@ impl Case {
                      shift 2 p_b Δt²/ρ0 of one step at most 0.5 h²); ρ0 c² = {:.3e} is usual, \
                      0 switches it off",
                     f.density * f.sound_speed * f.sound_speed
+                ),
+            ));
+        }
+        let p0_max = f.density * f.sound_speed * f.sound_speed;
+        if !(0.0..=p0_max).contains(&f.pressure_offset) {
+            return Err(c.fail(
+                "fluid.pressure_offset",
+                f.pressure_offset,
+                format!(
+                    "allowed range [0, ρ0 c² = {p0_max:.3e}] Pa (the equation of state's own \
+                     scale; Adami et al. 2013 use ρ0 c²), 0 switches it off"
                 ),
             ));
         }
@@ -1336,6 +1356,19 @@ impl Case {
     }
 
     /// Particle mass of fiber i [kg per m of depth].
+    /// The warning that `fluid.pressure_offset` > 0 earns: the square lattice at rest is
+    /// unstable under a uniform positive pressure (docs/fluid-fidelity.md).
+    pub fn pressure_offset_warning(&self) -> Option<String> {
+        (self.fluid.enabled && self.fluid.pressure_offset > 0.0).then(|| {
+            format!(
+                "fluid.pressure_offset = {} Pa is experimental: under a uniform positive pressure \
+                 the particle lattice rearranges by itself (the 40 mm channel at rest: 1e3 Pa \
+                 grows rounding noise 1e5-fold in 50 ms, 1e4 Pa stirs it to 0.26 m/s in 22 ms)",
+                self.fluid.pressure_offset
+            )
+        })
+    }
+
     pub fn fiber_mass(&self, i: usize) -> f64 {
         self.fiber[i]
             .mass

@@ -115,7 +115,8 @@ pub fn kick_drift(
 /// of Eq. (11) for the SPH particles (fluid and fiber), and the predictor v* = v^{n+½} + ½Δt a^n
 /// for the velocity-dependent terms; the per-particle 1/ρ and P/ρ² of every particle (wall
 /// particles keep their ρ and p: Adami walls set both later).
-pub fn advance_density(p: &mut Particles, drho: &[f64], dt: f64, rho0: f64, c2: f64) {
+/// `p0` is the pressure offset of [`eos::pressure`] [Pa].
+pub fn advance_density(p: &mut Particles, drho: &[f64], dt: f64, rho0: f64, c2: f64, p0: f64) {
     let chunk = CHUNK;
     (
         p.rho.par_chunks_mut(chunk),
@@ -139,7 +140,7 @@ pub fn advance_density(p: &mut Particles, drho: &[f64], dt: f64, rho0: f64, c2: 
                     continue;
                 }
                 rho[k] += dt * d[k];
-                pp[k] = eos::pressure(rho[k], rho0, c2);
+                pp[k] = eos::pressure(rho[k], rho0, c2, p0);
                 irho[k] = 1.0 / rho[k];
                 por2[k] = pp[k] * irho[k] * irho[k];
                 vx[k] += 0.5 * dt * ax[k];

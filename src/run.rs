@@ -279,6 +279,9 @@ pub fn run(
             100.0 * derived.mach * derived.mach
         );
     }
+    if let Some(w) = case.pressure_offset_warning() {
+        tracing::warn!("{w}");
+    }
     let mut sim = Simulation::new(case);
     tracing::info!(
         n_fluid = info.n_fluid,

@@ -275,6 +275,7 @@ impl Simulation {
             case.fluid.viscosity,
             cohesion,
         );
+        model.p0 = case.fluid.pressure_offset;
         model.diffusion = crate::fluid::diffusion::coefficient(
             case.fluid.density_diffusion,
             h,
@@ -336,7 +337,7 @@ impl Simulation {
             .expect("initial particles lie inside the domain");
         let p = &mut sim.particles;
         for i in 0..p.len() {
-            p.p[i] = eos::pressure(p.rho[i], sim.model.rho0, sim.model.c2);
+            p.p[i] = eos::pressure(p.rho[i], sim.model.rho0, sim.model.c2, sim.model.p0);
             p.refresh_derived(i);
         }
         sim.volume_target = sim.sph_volume();
@@ -636,7 +637,7 @@ impl Simulation {
         let mut t0 = std::time::Instant::now();
         let dt = self.dt;
         let length = self.case.domain.length;
-        let (rho0, c2) = (self.model.rho0, self.model.c2);
+        let (rho0, c2, p0) = (self.model.rho0, self.model.c2, self.model.p0);
         // The walls at y = 0 and H are impermeable: a fluid particle that the drift takes
         // through one is reflected back (position and normal velocity). With mirror walls a
         // wall is a symmetry plane of the particle set, and the reflected particle is the
@@ -666,7 +667,7 @@ impl Simulation {
         //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
         self.density_pass(0.5 * dt);
         lap(&mut t0, &mut self.times.density);
-        integrate::advance_density(&mut self.particles, &self.density_rates, dt, rho0, c2);
+        integrate::advance_density(&mut self.particles, &self.density_rates, dt, rho0, c2, p0);
         if self.case.fluid.volume_correction {
             self.correct_volume();
         }
@@ -726,7 +727,7 @@ impl Simulation {
             return;
         }
         let k = volume / self.volume_target;
-        let (rho0, c2) = (self.model.rho0, self.model.c2);
+        let (rho0, c2, p0) = (self.model.rho0, self.model.c2, self.model.p0);
         let p = &mut self.particles;
         (
             p.rho.par_chunks_mut(CHUNK),
@@ -742,7 +743,7 @@ impl Simulation {
                         continue;
                     }
                     rho[i] *= k;
-                    pp[i] = eos::pressure(rho[i], rho0, c2);
+                    pp[i] = eos::pressure(rho[i], rho0, c2, p0);
                     irho[i] = 1.0 / rho[i];
                     por2[i] = pp[i] * irho[i] * irho[i];
                 }

@@ -19,6 +19,7 @@ const KEYS: &[&str] = &[
     "fluid.density_diffusion",
     "fluid.shifting",
     "fluid.background_pressure",
+    "fluid.pressure_offset",
     "fluid.volume_correction",
     "walls.model",
     "walls.rows",

@@ -72,9 +72,30 @@ fn poiseuille_error_measure_detects_wrong_viscosity() {
 /// and wall partners), and no particle crosses a wall. Reached: max |u| 2e-15 m/s (rounding),
 /// density error exactly 0; tolerances 1e-10 m/s and 1e-9. The known-broken setup without
 /// the wall partners (`cohesion.with_walls = false`) gives 1.4e-3 m/s and 2e-5 and fails both
-/// by orders of magnitude.
+/// by orders of magnitude. With a uniform pressure offset (`fluid.pressure_offset`) the
+/// mirror images carry it, yet the square lattice is unstable under it: 10 Pa stays at rest
+/// (reached 7e-15 m/s, asserted with the same tolerance), 1e5 Pa stirs the channel to
+/// 1.6 m/s (asserted > 0.1 m/s: the warning `Case::pressure_offset_warning` gives is true).
 #[test]
 fn channel_at_rest_stays_at_rest() {
+    for offset in ["fluid.pressure_offset=0", "fluid.pressure_offset=10"] {
+        let (umax, density_error) = channel_at_rest_with(offset);
+        assert!(umax < 1e-10, "{offset}: max |u| = {umax}");
+        assert!(
+            density_error < 1e-9,
+            "{offset}: density error {density_error}"
+        );
+    }
+    let (umax, _) = channel_at_rest_with("fluid.pressure_offset=1e5");
+    assert!(
+        umax > 0.1,
+        "a 1e5 Pa offset left the lattice at rest: {umax} m/s"
+    );
+}
+
+/// The channel at rest with `offset` for 0.05 s: the largest |u| [m/s] and the density error
+/// at the end; asserts that no fluid particle crossed a wall.
+fn channel_at_rest_with(offset: &str) -> (f64, f64) {
     let case = builtin(
         "channel",
         &[
@@ -83,6 +104,7 @@ fn channel_at_rest_stays_at_rest() {
             "domain.height=0.02",
             "body_force.g_x=0.0",
             "time.t_end=0.05",
+            offset,
         ],
     );
     let mut sim = Simulation::new(&case);
@@ -93,24 +115,18 @@ fn channel_at_rest_stays_at_rest() {
             umax = umax.max(sim.sample().u_max);
         }
     }
-    let s = sim.sample();
-    assert!(umax < 1e-10, "max |u| = {umax}");
     let p = &sim.particles;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Fluid {
             assert!(
                 p.y[i] > 0.0 && p.y[i] < 0.02,
-                "particle {} at y = {}",
+                "{offset}: particle {} at y = {}",
                 p.id[i],
                 p.y[i]
             );
         }
     }
-    assert!(
-        s.density_error_max < 1e-9,
-        "density error {}",
-        s.density_error_max
-    );
+    (umax, sim.sample().density_error_max)
 }
 
 /// The pair forces conserve momentum: without walls and body force, Σ m_a a_a = 0 to rounding

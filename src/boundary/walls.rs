@@ -101,13 +101,13 @@ pub fn update_wall_states(
                     let pw = (spw + g.0 * srx + g.1 * sry) / sw;
                     WallState {
                         p: pw,
-                        rho: eos::density(pw, m.rho0, m.c2),
+                        rho: eos::density(pw, m.rho0, m.c2, m.p0),
                         visc_vx: 2.0 * uwx - sux / sw,
                         visc_vy: 2.0 * uwy - suy / sw,
                     }
                 } else {
                     WallState {
-                        p: 0.0,
+                        p: m.p0,
                         rho: m.rho0,
                         visc_vx: uwx,
                         visc_vy: uwy,

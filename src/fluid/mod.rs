@@ -22,6 +22,8 @@ pub struct FluidModel {
     pub rho0: f64,
     /// Speed of sound squared c² [m²/s²] (Eq. 11).
     pub c2: f64,
+    /// Uniform pressure offset P0 of the equation of state [Pa] ([`eos`]; 0 = the paper's).
+    pub p0: f64,
     /// Dynamic viscosity μ [Pa s], the same for every particle (μ_a = μ_b = μ in Eq. 12).
     pub mu: f64,
     /// The 0.01h² regularisation of the viscous term of Eq. (12) [m²].
@@ -47,6 +49,7 @@ impl FluidModel {
             kernel: CubicSpline::new(h),
             rho0,
             c2: c * c,
+            p0: 0.0,
             mu,
             eta2: 0.01 * h * h,
             cohesion,
