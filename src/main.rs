@@ -190,6 +190,33 @@ enum ValidateCase {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// A rigid plate across the channel (the 3.3 cm fiber of the paper held rigid, the porous
+    /// layer off) in the first milliseconds of the start-up, against its potential-flow added
+    /// mass: the mean drag over 2–10 ms (two acoustic periods of the channel) against
+    /// ρ J dU/dt, J = −(2H²/π) ln cos(πL/2H); a table and `added_mass.json` in the run
+    /// directory. Exit 1 outside the tolerance. About 3 minutes at dx = 1 mm on 2 cores.
+    AddedMass {
+        /// Overrides, after the validation's own (fiber.0.constraint=rigid,
+        /// porous.enabled=false, time.t_end=0.012, output.sample_every=2e-4,
+        /// output.vtk_every=0).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The built-in case (or TOML file) the plate is taken from.
+        #[arg(long, default_value = "paper-flex-3.3")]
+        case: String,
+        /// The run directory (a finished run of the same case is kept).
+        #[arg(long, default_value = "runs/validate-added-mass")]
+        out: PathBuf,
+        /// Compare an existing run directory instead of running.
+        #[arg(long, conflicts_with_all = ["set", "out", "case"])]
+        from: Option<PathBuf>,
+        /// Allowed relative error of the drag [-] (a particle spacing more or less of plate
+        /// changes J by 6 % at dx = 1 mm).
+        #[arg(long, default_value_t = 0.1)]
+        tolerance: f64,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// dt = "auto" against a smaller acoustic number and the paper's fixed dt on a coupled
     /// case (by default the 3.3 cm fiber, dx = 2 mm, 0.2 m channel, to t = 0.5 s), beside the
     /// run-to-run scatter (the fiber moved by 1e-9 m). About 8 minutes on 2 cores.
@@ -331,11 +358,27 @@ fn new_bar() -> ProgressBar {
     bar
 }
 
+/// The wall time left, from the simulated time `done` [s] that took `elapsed` [s] of wall time
+/// and the simulated time `left` [s] (as if the rate held): "left ~1h05m".
+fn remaining(elapsed: f64, done: f64, left: f64) -> String {
+    if !(done > 0.0 && elapsed > 1.0 && left > 0.0) {
+        return String::new();
+    }
+    let s = (elapsed * left / done).round() as u64;
+    if s >= 3600 {
+        format!("left ~{}h{:02}m", s / 3600, s % 3600 / 60)
+    } else {
+        format!("left ~{}m{:02}s", s / 60, s % 60)
+    }
+}
+
 /// Progress reporting: a bar on a terminal, otherwise one log line per output interval.
 struct Reporter {
     bar: ProgressBar,
     start: Instant,
     last_draw: Instant,
+    /// Step and time of the first report (a resumed run starts mid-way).
+    first: Option<(u64, f64)>,
     /// Prefix of the log lines (cases running side by side log, with their names).
     label: String,
 }
@@ -346,6 +389,7 @@ impl Reporter {
             bar: new_bar(),
             start: Instant::now(),
             last_draw: Instant::now(),
+            first: None,
             label: String::new(),
         }
     }
@@ -356,24 +400,30 @@ impl Reporter {
             bar: ProgressBar::hidden(),
             start: Instant::now(),
             last_draw: Instant::now(),
+            first: None,
             label: format!("{name}: "),
         }
     }
 
     fn update(&mut self, p: &Progress) {
+        let (step0, t0) = *self.first.get_or_insert_with(|| {
+            self.start = Instant::now();
+            (p.step, p.t)
+        });
         let elapsed = self.start.elapsed().as_secs_f64();
-        let sps = p.step as f64 / elapsed.max(1e-9);
+        let sps = p.step.saturating_sub(step0) as f64 / elapsed.max(1e-9);
         if self.bar.is_hidden() {
             if let Some(s) = &p.sample {
                 tracing::info!(
-                    "{}t = {:.5} s  step {}  dt = {:.3e} s ({})  u_mean = {:.4e} m/s  {:.0} steps/s",
+                    "{}t = {:.5} s  step {}  dt = {:.3e} s ({})  u_mean = {:.4e} m/s  {:.0} steps/s  {}",
                     self.label,
                     s.t,
                     p.step,
                     p.dt,
                     p.dt_limit.name(),
                     s.u_mean,
-                    sps
+                    sps,
+                    remaining(elapsed, p.t - t0, p.t_end - p.t)
                 );
             }
             return;
@@ -572,6 +622,9 @@ fn cmd_check(spec: String, set: Vec<String>) -> Result<i32> {
             d.mach,
             100.0 * d.mach * d.mach
         );
+    }
+    if let Some(w) = c.pressure_offset_warning() {
+        println!("  warning: {w}");
     }
     Ok(0)
 }
@@ -927,6 +980,14 @@ fn cmd_validate(which: ValidateCase) -> Result<i32> {
             runs,
             window,
         } => cmd_validate_compare(&reference, &runs, window),
+        ValidateCase::AddedMass {
+            set,
+            case,
+            out,
+            from,
+            tolerance,
+            threads,
+        } => cmd_validate_added_mass(&case, set, &out, from.as_deref(), tolerance, threads),
         ValidateCase::Channel {
             set,
             out,
@@ -1014,6 +1075,68 @@ fn cmd_validate_channel(
     })?;
     print!("{}", fibersph::validate::channel::table(&rep));
     let json = dir.join("channel.json");
+    fibersph::output::write_atomic(&json, serde_json::to_string_pretty(&rep)?.as_bytes())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
+    println!("written: {}", json.display());
+    Ok(if rep.passed { 0 } else { 1 })
+}
+
+/// `fibersph validate added-mass`: runs (or takes) the rigid plate across the channel and
+/// compares its early drag with the added mass ([`fibersph::validate::added_mass`]).
+fn cmd_validate_added_mass(
+    case_name: &str,
+    set: Vec<String>,
+    out: &Path,
+    from: Option<&Path>,
+    tolerance: f64,
+    threads: Option<usize>,
+) -> Result<i32> {
+    use fibersph::validate::added_mass::{compare, table, unsuitable, WINDOW};
+    if !(tolerance > 0.0 && tolerance.is_finite()) {
+        bail!("--tolerance must be a positive fraction, got {tolerance}");
+    }
+    let dir = match from {
+        Some(d) => d.to_path_buf(),
+        None => {
+            let threads = set_threads(threads)?;
+            let mut own: Vec<String> = [
+                "fiber.0.constraint=rigid",
+                "porous.enabled=false",
+                "time.t_end=0.012",
+                "output.sample_every=2e-4",
+                "output.vtk_every=0",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+            own.extend(set);
+            let case = load(case_name, &own)?.case;
+            if let Some(why) = unsuitable(&case) {
+                bail!("{case_name}: {why}");
+            }
+            if case.time.t_end < WINDOW.1 {
+                bail!(
+                    "time.t_end = {} s ends before the comparison window ({} – {} s)",
+                    case.time.t_end,
+                    WINDOW.0,
+                    WINDOW.1
+                );
+            }
+            if holds_another_case(out, &case) {
+                return Ok(2);
+            }
+            let interrupt = interrupt_flag();
+            if let StudyCase::Stopped(code) =
+                study_case("added-mass", out, threads, &interrupt, || Ok(case.clone()))?
+            {
+                return Ok(code);
+            }
+            out.to_path_buf()
+        }
+    };
+    let rep = compare(&dir, WINDOW, tolerance)?;
+    print!("{}", table(&rep));
+    let json = dir.join("added_mass.json");
     fibersph::output::write_atomic(&json, serde_json::to_string_pretty(&rep)?.as_bytes())
         .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
     println!("written: {}", json.display());
@@ -1340,5 +1463,19 @@ fn main() {
             eprintln!("error: {e:#}");
             std::process::exit(1);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn remaining_time_is_the_rate_so_far_carried_to_the_end() {
+        // 0.1 s simulated in 60 s of wall time, 0.5 s to go: 300 s.
+        assert_eq!(super::remaining(60.0, 0.1, 0.5), "left ~5m00s");
+        assert_eq!(super::remaining(3600.0, 0.5, 0.6), "left ~1h12m");
+        // Nothing to say before any progress, in the first second, or at the end.
+        assert_eq!(super::remaining(60.0, 0.0, 0.5), "");
+        assert_eq!(super::remaining(0.5, 0.1, 0.5), "");
+        assert_eq!(super::remaining(60.0, 0.1, 0.0), "");
     }
 }

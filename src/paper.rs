@@ -108,10 +108,7 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
             continue;
         }
         let report = analysis::analyze(&dir, &analysis::Options::default())?;
-        let case_path = dir.join("case.toml");
-        let case = crate::case::load(&case_path.to_string_lossy(), &[])
-            .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
-            .case;
+        let case = analysis::run_case_of(&dir)?;
         let series = Table::read(&dir.join("series.csv"))?;
         runs.push(CaseRun {
             name: name.to_string(),

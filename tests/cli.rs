@@ -674,3 +674,59 @@ fn bench_measures_each_thread_count_and_from_a_run() {
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nothing-here"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph validate added-mass`: runs the rigid plate into `--out` (here a small channel at
+/// dx = 1 mm, where the paper's scheme is +79 % above the added mass), prints the table,
+/// writes `added_mass.json`, exits 1 outside the tolerance and 0 inside a wide one
+/// (`--from`); a fiber that is not held rigid is refused, naming the key.
+#[test]
+fn validate_added_mass_runs_compares_and_refuses_a_flexible_fiber() {
+    let dir = tmpdir("validate-added-mass");
+    let small = [
+        "domain.length=0.04",
+        "domain.height=0.02",
+        "fiber.0.length=0.008",
+        "fiber.0.center=[0.02, 0.01]",
+    ];
+    let mut args: Vec<String> = ["validate", "added-mass", "--threads", "1"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for s in small {
+        args.push("--set".into());
+        args.push(s.into());
+    }
+    let mut run = args.clone();
+    run.push("--out".into());
+    run.push(dir.to_string_lossy().into());
+    let out = bin().args(&run).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("rho J dU/dt") && text.contains("FAILED"),
+        "{text}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("added_mass.json")).unwrap())
+            .unwrap();
+    let rel = json["rel_error"].as_f64().unwrap();
+    assert!(rel > 0.1 && json["passed"] == false, "{json}");
+    let wide = bin()
+        .args(["validate", "added-mass", "--tolerance", "2", "--from"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(wide.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&wide.stdout).contains("passed"));
+    let mut flexible = args.clone();
+    flexible.extend(["--set".into(), "fiber.0.constraint=midpoint".into()]);
+    flexible.extend([
+        "--out".into(),
+        dir.join("flexible").to_string_lossy().into(),
+    ]);
+    let refused = bin().args(&flexible).output().unwrap();
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{err}");
+    assert!(err.contains("fiber.0.constraint"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

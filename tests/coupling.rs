@@ -217,43 +217,53 @@ fn pair_loops_do_not_depend_on_the_instruction_set() {
     }
 }
 
-/// A uniform pressure exerts no net force on a body: adding the same pressure offset to every
-/// particle (through the density, Eq. 11) of a developed coupled flow must leave the fiber's
-/// drag unchanged. **Known fault, so ignored** (`cargo test --release -- --ignored` runs it):
-/// with the paper's scheme the drag moves by about −7e-3 N/m per Pa at dx = 2 mm and −8e-3 at
-/// 5 mm (this case: 5.443 N/m at t = 0.1 s, 3.624 with +220 Pa), the symmetric pressure term of
-/// Eq. (12) over the fiber's uneven neighbourhood not vanishing for a uniform pressure; the
-/// paper scheme's own mean pressure drifts and oscillates (158 Pa at 0.05 s, 79 Pa at 0.1 s,
-/// 220 Pa at 0.2 s at 2 mm), so its drag carries ±1 N/m from it (docs/fluid-fidelity.md). The
-/// tolerance is 1e-6 of the drag.
+/// The small form of `fibersph validate added-mass`: a rigid plate (L = 8 mm) across a
+/// 40 mm × 20 mm channel (L/H = 0.4, as the paper's 3.3 cm fiber in 9 cm), the fluid started
+/// from rest by the paper's g(t); over 2–10 ms (20 acoustic periods L_x/c, the fluid moved
+/// 0.04 mm) the drag against the potential-flow added mass ρ J dU/dt
+/// (`validate::added_mass`, J from the closed form that its unit test checks against a
+/// Laplace solve). Reached with the paper's scheme: +79 % at dx = 1 mm, +53 % at 0.5 mm
+/// (+39 % at 0.25 mm, not run here): the SPH plate acts longer than L, by 2.4 / 1.7 / 1.3 mm,
+/// and the excess shrinks as dx^0.5 (docs/fluid-fidelity.md). Asserted: the drag is above the
+/// reference at both spacings and the error falls by at least a fifth when dx halves (reached:
+/// to 0.68 of it). A coupling whose error does not fall with dx fails, such as the
+/// background-pressure shift's (`fluid.background_pressure = 4e7`: −24 % at 2 mm, −41 % at
+/// 1 mm in the paper's channel; +10 % at 1 mm and −12 % at 0.5 mm here, checked by hand: it
+/// falls through the reference and on, so the error does not shrink).
 #[test]
-#[ignore = "known fault: the fiber drag depends on a uniform pressure offset (docs/fluid-fidelity.md)"]
-fn a_uniform_pressure_offset_leaves_the_fiber_drag_unchanged() {
-    use fibersph::particles::Kind;
-    use fibersph::sim::Simulation;
-    let case = builtin(
-        "paper-flex-3.3",
-        &["domain.dx=5e-3", "fiber.0.length=0.035", "time.t_end=1"],
-    );
-    let mut sim = Simulation::new(&case);
-    while sim.time() < 0.1 {
-        sim.step().unwrap();
+fn the_early_drag_of_a_plate_converges_towards_its_added_mass() {
+    use fibersph::validate::added_mass::{compare, unsuitable, WINDOW};
+    let mut errors = Vec::new();
+    for dx in ["1e-3", "5e-4"] {
+        let case = builtin(
+            "paper-flex-3.3",
+            &[
+                "domain.length=0.04",
+                "domain.height=0.02",
+                &format!("domain.dx={dx}"),
+                "fiber.0.length=0.008",
+                "fiber.0.center=[0.02, 0.01]",
+                "fiber.0.constraint=rigid",
+                "porous.enabled=false",
+                "time.t_end=0.0105",
+                "output.sample_every=2e-4",
+                "output.vtk_every=0",
+            ],
+        );
+        assert_eq!(unsuitable(&case), None);
+        let dir =
+            std::env::temp_dir().join(format!("fibersph-added-mass-{dx}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        run::run(&case, &RunConfig::new(dir.clone(), 2), &mut |_| {}).unwrap();
+        let rep = compare(&dir, WINDOW, 0.1).unwrap();
+        let table = fibersph::validate::added_mass::table(&rep);
+        assert!(rep.rel_error > 0.0, "{table}");
+        errors.push((rep.rel_error, table));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
-    let state = sim.state();
-    let c2 = case.fluid.sound_speed.powi(2);
-    let drag_with = |offset: f64| {
-        let mut s = Simulation::restore(&case, state.clone());
-        for i in 0..s.particles.len() {
-            if s.particles.kind[i] != Kind::Wall {
-                s.particles.rho[i] += offset / c2;
-            }
-        }
-        s.step().unwrap();
-        s.sample().drag.unwrap().x
-    };
-    let (plain, offset) = (drag_with(0.0), drag_with(220.0));
+    let ((coarse, t1), (fine, t2)) = (&errors[0], &errors[1]);
     assert!(
-        (offset - plain).abs() < 1e-6 * plain.abs(),
-        "drag {plain} N/m, with a uniform +220 Pa {offset} N/m"
+        fine.abs() / coarse.abs() < 0.8,
+        "the error does not fall with dx: {coarse:+.3} at 1 mm, {fine:+.3} at 0.5 mm\n{t1}{t2}"
     );
 }

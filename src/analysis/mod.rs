@@ -190,13 +190,18 @@ impl Report {
     }
 }
 
+/// The case of run directory `dir`, from its `case.toml`.
+pub fn run_case_of(dir: &Path) -> Result<Case, AnalysisError> {
+    let case_path = dir.join("case.toml");
+    Ok(case::load(&case_path.to_string_lossy(), &[])
+        .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
+        .case)
+}
+
 /// Analyses run directory `dir`: writes `figures/` and merges the results into
 /// `summary.json` (keeping what the run wrote there).
 pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
-    let case_path = dir.join("case.toml");
-    let case = case::load(&case_path.to_string_lossy(), &[])
-        .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
-        .case;
+    let case = run_case_of(dir)?;
     let series = Table::read(&dir.join("series.csv"))?;
     let fig_dir = dir.join("figures");
     std::fs::create_dir_all(&fig_dir)

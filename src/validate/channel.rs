@@ -249,14 +249,10 @@ pub fn compare(
     dir: &Path,
     adjust: impl FnOnce(&mut Tolerances),
 ) -> Result<ChannelReport, AnalysisError> {
-    let case_path = dir.join("case.toml");
-    let text = std::fs::read_to_string(&case_path)
-        .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?;
-    let case = crate::case::parse(&text, &case_path.to_string_lossy(), &[])
-        .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?;
+    let case = crate::analysis::run_case_of(dir)?;
     if !case.fiber.is_empty() {
         return Err(AnalysisError::Read(
-            case_path,
+            dir.join("case.toml"),
             "the start-up solution is for the channel without a fiber".into(),
         ));
     }

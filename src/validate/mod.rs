@@ -5,8 +5,11 @@
 //! u(y,t) = F y(L−y)/(2ν) − Σ_{n≥0} 4FL²/(νπ³(2n+1)³) sin((2n+1)πy/L) exp(−(2n+1)²π²νt/L²).
 //!
 //! [`channel`]: the paper's channel started from rest against the exact start-up solution
-//! (`fibersph validate channel`); [`timestep`]: the time-step study.
+//! (`fibersph validate channel`); [`added_mass`]: the force on a rigid plate across it in
+//! the first milliseconds against its potential-flow added mass (`fibersph validate
+//! added-mass`); [`timestep`]: the time-step study.
 
+pub mod added_mass;
 pub mod channel;
 pub mod resolution;
 

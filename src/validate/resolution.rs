@@ -123,10 +123,7 @@ fn crossing(t: &[f64], u: &[f64], level: f64) -> Option<f64> {
 /// Reads run directory `dir` (its `case.toml` and `series.csv`; analyses it for the modes,
 /// which writes its `summary.json` and `figures/`) at the caption times `times` [s].
 pub fn numbers(dir: &Path, times: &[f64]) -> Result<RunNumbers, AnalysisError> {
-    let case_path = dir.join("case.toml");
-    let case = crate::case::load(&case_path.to_string_lossy(), &[])
-        .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
-        .case;
+    let case = crate::analysis::run_case_of(dir)?;
     let series = Table::read(&dir.join("series.csv"))?;
     let t = series.col("t")?;
     let u = series.col("u_mean")?;
