@@ -621,7 +621,9 @@ impl Simulation {
         self.momentum_pass(g);
         lap(&mut t0, &mut self.times.forces);
         if !self.fibers.is_empty() {
-            let (stretch, i) = self.fibers.accelerations(&self.particles, &mut self.rates);
+            let (stretch, i) = self
+                .fibers
+                .accelerations(&self.particles, &mut self.rates, g);
             lap(&mut t0, &mut self.times.fiber);
             if stretch > MAX_STRETCH {
                 return Err(self.divergence(i, Breach::FiberStretch { stretch }));

@@ -267,3 +267,37 @@ fn the_early_drag_of_a_plate_converges_towards_its_added_mass() {
         "the error does not fall with dx: {coarse:+.3} at 1 mm, {fine:+.3} at 0.5 mm\n{t1}{t2}"
     );
 }
+
+/// The fluid force that `fiber.csv` reports per fiber particle (`fluid_x`, `fluid_y`: F^D of
+/// Eq. 14) sums over the fiber to its drag in `series.csv` (the same pair forces, gathered
+/// per pair for the diagnostics): the flexible 3.3 cm fiber at dx = 5 mm after 400 steps,
+/// while it moves. Reached: equal to 1e-13 relative; tolerance 1e-9 of the drag (one of its
+/// 8 particles left out would be ~10 %).
+#[test]
+fn the_fiber_particles_fluid_forces_sum_to_the_drag() {
+    use fibersph::sim::Simulation;
+    let case = builtin(
+        "paper-flex-3.3",
+        &["domain.dx=5e-3", "fiber.0.length=0.035", "time.t_end=1"],
+    );
+    let mut sim = Simulation::new(&case);
+    for _ in 0..400 {
+        sim.step().unwrap();
+    }
+    let drag = sim.sample().drag.unwrap();
+    let ch = &sim.fibers().chains[0];
+    let (sx, sy) = ch
+        .fluid
+        .iter()
+        .fold((0.0, 0.0), |(a, b), f| (a + f[0], b + f[1]));
+    assert!(drag.x.abs() > 0.01, "no drag yet: {}", drag.x);
+    let scale = drag.x.hypot(drag.y);
+    assert!(
+        (sx - drag.x).abs() < 1e-9 * scale && (sy - drag.y).abs() < 1e-9 * scale,
+        "per particle {sx}, {sy} N/m; drag {}, {} N/m",
+        drag.x,
+        drag.y
+    );
+    // And the fiber moves (the forces are not those of held particles only).
+    assert!(ch.held.iter().filter(|&&h| !h).count() > 5);
+}

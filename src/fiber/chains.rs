@@ -35,6 +35,9 @@ pub struct Chain {
     pub free_length: f64,
     /// Tension + bending + external force on each particle at the last evaluation [N/m].
     pub force: Vec<[f64; 2]>,
+    /// The fluid's force F^D on each particle at the last evaluation [N/m] (zero without
+    /// fluid); its sum is the fiber's drag.
+    pub fluid: Vec<[f64; 2]>,
     x: Vec<f64>,
     y: Vec<f64>,
     fx: Vec<f64>,
@@ -127,6 +130,7 @@ impl Fibers {
                 origin: layout.origin,
                 free_length: layout.free_length,
                 force: vec![[0.0; 2]; n],
+                fluid: vec![[0.0; 2]; n],
                 x: vec![0.0; n],
                 y: vec![0.0; n],
                 fx: vec![0.0; n],
@@ -182,10 +186,16 @@ impl Fibers {
     }
 
     /// Adds the chain and external forces of every fiber particle to `rates` (indexed by
-    /// storage, holding the fluid force and body force already) and zeroes held particles;
-    /// the velocities in `p` are those the damping sees. Returns the largest segment stretch
-    /// |r/r⁰ − 1| and the storage index of its first particle.
-    pub fn accelerations(&mut self, p: &Particles, rates: &mut [Rate]) -> (f64, usize) {
+    /// storage, holding the fluid force and the body force `g` [m/s²] already, from which
+    /// each chain's `fluid` is kept) and zeroes held particles; the velocities in `p` are
+    /// those the damping sees. Returns the largest segment stretch |r/r⁰ − 1| and the storage
+    /// index of its first particle.
+    pub fn accelerations(
+        &mut self,
+        p: &Particles,
+        rates: &mut [Rate],
+        g: (f64, f64),
+    ) -> (f64, usize) {
         let mut worst = (0.0, 0);
         for c in 0..self.chains.len() {
             let (mut x, mut y) = (
@@ -200,6 +210,7 @@ impl Fibers {
                 let i = self.slot[ch.ids[k] as usize] as usize;
                 let f = [ch.fx[k] + ch.load[k][0], ch.fy[k] + ch.load[k][1]];
                 ch.force[k] = f;
+                ch.fluid[k] = [ch.mass * (rates[i].ax - g.0), ch.mass * (rates[i].ay - g.1)];
                 // `rates` holds the fluid force F^D/m and the body force g already.
                 rates[i] = if ch.held[k] {
                     Rate::default()

@@ -175,11 +175,28 @@ impl RowFile {
         Ok(Self { out, rows: 0 })
     }
 
-    fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
-        Ok(Self {
+    /// Continues `path` after its first `rows` rows, if its header is one of `headers`
+    /// (returns which); refuses any other (rows of two layouts under one header would be lost
+    /// to every reader).
+    fn resume(path: &Path, rows: u64, headers: &[&str]) -> std::io::Result<(Self, usize)> {
+        let mut first = String::new();
+        std::io::BufRead::read_line(&mut std::io::BufReader::new(File::open(path)?), &mut first)?;
+        let Some(which) = headers.iter().position(|h| first.trim_end() == *h) else {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "its columns are not this version's (header {:?}, expected {:?}): \
+                     continue the run with the version that started it",
+                    first.trim_end(),
+                    headers[0]
+                ),
+            ));
+        };
+        let file = Self {
             out: BufWriter::new(reopen_truncated(path, rows + 1)?),
             rows,
-        })
+        };
+        Ok((file, which))
     }
 
     /// Appends `text` (`rows` whole lines) in one write and flushes.
@@ -195,18 +212,17 @@ impl RowFile {
 pub struct ProfileWriter(RowFile);
 
 impl ProfileWriter {
+    /// The header line.
+    pub const HEADER: &'static str = "t [s],y [m],u_x [m/s],count [-],y_mean [m],v_rms [m/s]";
+
     /// Creates `path` with its header.
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        RowFile::create(
-            path,
-            "t [s],y [m],u_x [m/s],count [-],y_mean [m],v_rms [m/s]",
-        )
-        .map(Self)
+        RowFile::create(path, Self::HEADER).map(Self)
     }
 
     /// Continues `path` after its first `rows` rows.
     pub fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
-        RowFile::resume(path, rows).map(Self)
+        RowFile::resume(path, rows, &[Self::HEADER]).map(|(f, _)| Self(f))
     }
 
     /// Rows written (without the header).
@@ -228,27 +244,43 @@ impl ProfileWriter {
 }
 
 /// Appends fiber particle states to `fiber.csv`: `t [s]`, `fiber [-]`, `index [-]`, `x [m]`,
-/// `y [m]`, `vx [m/s]`, `vy [m/s]`, `fx [N/m]`, `fy [N/m]` (tension + bending + external).
-pub struct FiberWriter(RowFile);
+/// `y [m]`, `vx [m/s]`, `vy [m/s]`, `fx [N/m]`, `fy [N/m]` (tension + bending + external),
+/// `fluid_x [N/m]`, `fluid_y [N/m]` (the fluid's force F^D of Eq. 14 on the particle; their sum
+/// over a fiber is its drag), all at the sample's step. A run started before the fluid
+/// columns existed continues in its own layout.
+pub struct FiberWriter {
+    file: RowFile,
+    /// Whether the rows carry `fluid_x`, `fluid_y`.
+    fluid: bool,
+}
 
 impl FiberWriter {
+    /// The header line.
+    pub const HEADER: &'static str = "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],\
+                                      fx [N/m],fy [N/m],fluid_x [N/m],fluid_y [N/m]";
+    /// The header of the files written before the fluid columns.
+    const EARLIER: &'static str =
+        "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],fx [N/m],fy [N/m]";
+
     /// Creates `path` with its header.
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        RowFile::create(
-            path,
-            "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],fx [N/m],fy [N/m]",
-        )
-        .map(Self)
+        let file = RowFile::create(path, Self::HEADER)?;
+        Ok(Self { file, fluid: true })
     }
 
-    /// Continues `path` after its first `rows` rows.
+    /// Continues `path` after its first `rows` rows, in its layout (this version's or the
+    /// earlier one without the fluid columns).
     pub fn resume(path: &Path, rows: u64) -> std::io::Result<Self> {
-        RowFile::resume(path, rows).map(Self)
+        let (file, which) = RowFile::resume(path, rows, &[Self::HEADER, Self::EARLIER])?;
+        Ok(Self {
+            file,
+            fluid: which == 0,
+        })
     }
 
     /// Rows written (without the header).
     pub fn rows(&self) -> u64 {
-        self.0.rows
+        self.file.rows
     }
 
     /// Writes every fiber particle at time `t` and flushes.
@@ -265,17 +297,51 @@ impl FiberWriter {
             for k in 0..x.len() {
                 let i = fibers.index(c, k);
                 buf.push_str(&format!(
-                    "{t:.9e},{c},{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
+                    "{t:.9e},{c},{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
                     x[k].rem_euclid(fibers.period()),
                     y[k],
                     p.vx[i],
                     p.vy[i],
                     ch.force[k][0],
-                    ch.force[k][1]
+                    ch.force[k][1],
                 ));
+                if self.fluid {
+                    buf.push_str(&format!(",{:.9e},{:.9e}", ch.fluid[k][0], ch.fluid[k][1]));
+                }
+                buf.push('\n');
                 rows += 1;
             }
         }
-        self.0.append(&buf, rows)
+        self.file.append(&buf, rows)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resume_refuses_a_file_with_other_columns() {
+        let dir = std::env::temp_dir().join(format!("fibersph-series-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("fiber.csv");
+        // This version's file continues.
+        drop(FiberWriter::create(&path).unwrap());
+        assert_eq!(FiberWriter::resume(&path, 0).unwrap().rows(), 0);
+        // The earlier layout (without the fluid force) continues in its own columns.
+        let earlier = "t [s],fiber [-],index [-],x [m],y [m],vx [m/s],vy [m/s],fx [N/m],fy [N/m]\n\
+                       0.0,0,0,0.1,0.045,0,0,0,0\n";
+        std::fs::write(&path, earlier).unwrap();
+        let w = FiberWriter::resume(&path, 1).unwrap();
+        assert!(!w.fluid && w.rows() == 1);
+        // Any other layout does not.
+        std::fs::write(&path, earlier.replace("fy [N/m]", "fy [N/m],extra [-]")).unwrap();
+        let err = FiberWriter::resume(&path, 1).err().expect("refused");
+        assert_eq!(err.kind(), std::io::ErrorKind::InvalidData);
+        assert!(err.to_string().contains("not this version's"), "{err}");
+        // And the file is left as it was.
+        assert!(std::fs::read_to_string(&path).unwrap().ends_with("0,0,0\n"));
+        assert!(ProfileWriter::resume(&path, 1).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

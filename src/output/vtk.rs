@@ -264,10 +264,11 @@ fn subset_vtp(p: &Particles, idx: Vec<usize>, extra: &[(&str, &[f64])]) -> Strin
 
 /// The `.vtp` text of all fibers as polylines, in chain order (positions wrapped into the
 /// period, so a fiber across the seam shows as one line reaching past it), with velocity,
-/// force (tension + bending + external) and the fiber and particle index.
+/// force (tension + bending + external), the fluid's force F^D and the fiber and particle index.
 pub fn fibers_vtp(fibers: &crate::fiber::chains::Fibers, p: &Particles) -> String {
     let mut xy = Vec::new();
     let (mut vel, mut force, mut fib, mut index) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut fluid = Vec::new();
     let mut lens = Vec::new();
     for (c, ch) in fibers.chains.iter().enumerate() {
         let (x, y) = fibers.positions(c, p);
@@ -277,6 +278,7 @@ pub fn fibers_vtp(fibers: &crate::fiber::chains::Fibers, p: &Particles) -> Strin
             xy.push((x[k], y[k]));
             vel.extend([p.vx[i], p.vy[i], 0.0]);
             force.extend([ch.force[k][0], ch.force[k][1], 0.0]);
+            fluid.extend([ch.fluid[k][0], ch.fluid[k][1], 0.0]);
             fib.push(c as u32);
             index.push(k as u32);
         }
@@ -291,6 +293,11 @@ pub fn fibers_vtp(fibers: &crate::fiber::chains::Fibers, p: &Particles) -> Strin
             name: "force",
             comps: 3,
             data: force,
+        },
+        Array::F64 {
+            name: "fluid_force",
+            comps: 3,
+            data: fluid,
         },
         Array::U32 {
             name: "fiber",
