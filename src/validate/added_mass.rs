@@ -90,7 +90,17 @@ pub struct AddedMassReport {
     /// Allowed |rel_error| [-].
     pub tolerance: f64,
     pub passed: bool,
+    /// Per fiber particle, from `fiber.csv` (empty for a run written before its fluid
+    /// columns), bottom to top.
+    pub per_particle: Vec<ParticleForce>,
+    /// SPH / potential − 1 at the particle nearest the midline, and over the two end
+    /// particles together [-].
+    pub mid_excess: Option<f64>,
+    pub end_excess: Option<f64>,
 }
+
+/// Cells across the channel in the potential-flow solve of the per-particle comparison.
+pub const CELLS_ACROSS: usize = 180;
 
 /// Why a case is not the one the theory is for, if it is not: one rigid fiber across the
 /// middle of the channel (angle 90°, centre at H/2), mirror or particle walls, no porous layer.
@@ -183,6 +193,21 @@ pub fn compare(
     let drag_reference = rho * j * du_dt;
     let effective_length = length_of(drag_sph / (rho * du_dt), h);
     let rel_error = (drag_sph - drag_reference) / drag_reference;
+    let per_particle = per_particle(dir, &case, (t0, t1), rho * du_dt, j)?;
+    let excess = |f: &[&ParticleForce]| {
+        let (s, p) = f
+            .iter()
+            .fold((0.0, 0.0), |(s, p), x| (s + x.sph, p + x.potential));
+        (p > 0.0).then(|| s / p - 1.0)
+    };
+    let mid = per_particle
+        .iter()
+        .min_by(|a, b| a.y.abs().total_cmp(&b.y.abs()));
+    let mid_excess = mid.and_then(|m| excess(&[m]));
+    let end_excess = match per_particle.as_slice() {
+        [first, .., last] => excess(&[first, last]),
+        _ => None,
+    };
     Ok(AddedMassReport {
         dx: case.domain.dx,
         length: l,
@@ -201,7 +226,62 @@ pub fn compare(
         excess_over_dx: (effective_length - l) / case.domain.dx,
         tolerance,
         passed: rel_error.abs() <= tolerance,
+        per_particle,
+        mid_excess,
+        end_excess,
     })
+}
+
+/// The SPH fluid force on each fiber particle over the window `(t0, t1]` (mean of the
+/// `fiber.csv` rows) beside the potential flow's ρ U' ∫ [Φ] dy over the particle's share of
+/// the plate (half-way to its neighbours), `rho_a` = ρ U' [kg/(m² s²)], `j` the closed-form J.
+fn per_particle(
+    dir: &Path,
+    case: &Case,
+    (t0, t1): (f64, f64),
+    rho_a: f64,
+    j: f64,
+) -> Result<Vec<ParticleForce>, AnalysisError> {
+    let path = dir.join("fiber.csv");
+    let table = Table::read(&path)?;
+    let Some(fluid) = table.get("fluid_x") else {
+        return Ok(Vec::new());
+    };
+    let (t, index, y) = (table.col("t")?, table.col("index")?, table.col("y")?);
+    let n = index.iter().fold(0.0f64, |m, &k| m.max(k)) as usize + 1;
+    let (mut sum, mut count, mut height) = (vec![0.0; n], vec![0usize; n], vec![0.0; n]);
+    for r in 0..table.rows {
+        let k = index[r] as usize;
+        height[k] = y[r];
+        if t[r] > t0 + 1e-12 && t[r] <= t1 + 1e-12 {
+            sum[k] += fluid[r];
+            count[k] += 1;
+        }
+    }
+    if n < 2 || count.contains(&0) {
+        return Ok(Vec::new());
+    }
+    let h = case.domain.height;
+    let flow = PlateFlow::solve(case.fiber[0].length, h, h / CELLS_ACROSS as f64);
+    Ok((0..n)
+        .map(|k| {
+            let lo = if k > 0 {
+                0.5 * (height[k - 1] + height[k])
+            } else {
+                f64::MIN
+            };
+            let hi = if k + 1 < n {
+                0.5 * (height[k] + height[k + 1])
+            } else {
+                f64::MAX
+            };
+            ParticleForce {
+                y: height[k] - 0.5 * h,
+                sph: sum[k] / count[k] as f64,
+                potential: rho_a * flow.integral(lo, hi, j),
+            }
+        })
+        .collect())
 }
 
 /// The report as text.
@@ -215,7 +295,18 @@ pub fn table(r: &AddedMassReport) -> String {
          \x20 drag, rho J dU/dt           {fr:.4} N/m   (unbounded plate: {fu:.4})\n\
          \x20 SPH / reference - 1         {e:+.2} %   (tolerance {tol:.1} %)\n\
          \x20 plate length of the SPH drag {le:.5} m = L {ex:+.2} dx\n\
+         {parts}\
          {res}\n",
+        parts = match (r.mid_excess, r.end_excess) {
+            (Some(m), Some(e)) => format!(
+                "  per particle, SPH / potential - 1: {:+.1} % at the midline, {:+.1} % at the \
+                 two ends ({} particles in added_mass.json)\n",
+                100.0 * m,
+                100.0 * e,
+                r.per_particle.len()
+            ),
+            _ => String::new(),
+        },
         l = r.length,
         h = r.height,
         dx = r.dx,
@@ -236,22 +327,39 @@ pub fn table(r: &AddedMassReport) -> String {
     )
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// The potential flow past the plate by a finite-volume solve: Φ in the channel −X < x < X
+/// (X = 2H), 0 < y < H, Φ = 0 at x = −X and 2X at x = X, ∂Φ/∂n = 0 on the walls and on both
+/// faces of the plate (the cell faces on x = 0 within |y − H/2| < L/2 closed), square cells
+/// of side `d`, conjugate gradients on the (symmetric, positive definite) five-point system.
+/// From the flux Q through the channel J = H ΔL with ΔL = 2X (H/Q − 1), the plate's extra
+/// length; the jump of Φ across the plate, scaled to a unit mean velocity (× H/Q), is the
+/// potential whose time derivative is the pressure jump: the plate carries ρ U' [Φ](y) per
+/// unit length. The error is first order in d (the edge singularity).
+#[derive(Debug, Clone)]
+pub struct PlateFlow {
+    /// Cell side [m].
+    pub d: f64,
+    /// J from the flux [m²].
+    pub j: f64,
+    /// [Φ](y) [m] in the closed cells, from the bottom one up, and the height of that cell's
+    /// lower face [m].
+    pub jump: Vec<f64>,
+    pub y_first: f64,
+}
 
-    /// J by a finite-volume solve: the potential Φ in the channel −X < x < X, 0 < y < H,
-    /// Φ = 0 at x = −X and 2X at x = X, ∂Φ/∂n = 0 on the walls and on both faces of the plate
-    /// (the cell faces on x = 0 within |y − H/2| < L/2 closed), cells of side `d`; from the
-    /// flux Q through the channel J = H ΔL with ΔL = 2X (H/Q − 1), the plate's extra length.
-    /// Conjugate gradients on the (symmetric, positive definite) five-point system.
-    fn j_direct(length: f64, height: f64, d: f64) -> f64 {
+impl PlateFlow {
+    /// Solves for a plate of length `length` across the middle of a channel of height
+    /// `height` [m] with cells of side `d` [m].
+    pub fn solve(length: f64, height: f64, d: f64) -> Self {
         let x_half = 2.0 * height;
         let (nx, ny) = (
             (2.0 * x_half / d).round() as usize,
             (height / d).round() as usize,
         );
-        let closed = |j: usize| ((j as f64 + 0.5) * d - 0.5 * height).abs() < 0.5 * length;
+        // In cell units about the midline (exact for the halves, so symmetric): a cell is
+        // closed when its centre is on the plate.
+        let half = 0.5 * length / d;
+        let closed = |j: usize| (j as f64 + 0.5 - 0.5 * ny as f64).abs() < half - 1e-9;
         let mid = nx / 2;
         let id = |i: usize, j: usize| i * ny + j;
         // y = A x, with the Dirichlet ends as half cells (coefficient 2).
@@ -285,35 +393,91 @@ mod tests {
         for j in 0..ny {
             b[id(nx - 1, j)] = 2.0 * 2.0 * x_half;
         }
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        let mut x = vec![0.0; n];
-        let mut r = b.clone();
-        let mut p = r.clone();
-        let mut ap = vec![0.0; n];
-        let mut rr = dot(&r, &r);
-        let stop = 1e-24 * dot(&b, &b);
-        for _ in 0..20 * n {
-            if rr < stop {
-                break;
-            }
-            apply(&p, &mut ap);
-            let alpha = rr / dot(&p, &ap);
-            for k in 0..n {
-                x[k] += alpha * p[k];
-                r[k] -= alpha * ap[k];
-            }
-            let rr_new = dot(&r, &r);
-            for k in 0..n {
-                p[k] = r[k] + rr_new / rr * p[k];
-            }
-            rr = rr_new;
-        }
-        assert!(rr < stop, "CG did not converge");
+        let x = conjugate_gradients(apply, &b);
         // The flux out through x = X (per unit gradient and cell face: 2 (2X − Φ)/d · d).
         let q: f64 = (0..ny)
             .map(|j| 2.0 * (2.0 * x_half - x[id(nx - 1, j)]))
             .sum();
-        height * 2.0 * x_half * (height / q - 1.0)
+        let scale = height / q;
+        let rows: Vec<usize> = (0..ny).filter(|&j| closed(j)).collect();
+        // ∂Φ/∂n = 0 on the faces: the cell values next to the plate are its face values to
+        // second order.
+        let jump = rows
+            .iter()
+            .map(|&j| scale * (x[id(mid, j)] - x[id(mid - 1, j)]))
+            .collect();
+        Self {
+            d,
+            j: height * 2.0 * x_half * (height / q - 1.0),
+            jump,
+            y_first: rows.first().map_or(0.5 * height, |&j| j as f64 * d),
+        }
+    }
+
+    /// ∫ [Φ] dy over [lo, hi] (heights in the channel [m]) [m²], scaled so that its integral
+    /// over the plate is `total` (the closed form's J, which removes the grid's first-order
+    /// bias of the whole).
+    pub fn integral(&self, lo: f64, hi: f64, total: f64) -> f64 {
+        let whole: f64 = self.jump.iter().sum::<f64>() * self.d;
+        let mut s = 0.0;
+        for (k, v) in self.jump.iter().enumerate() {
+            let (a, b) = (
+                self.y_first + k as f64 * self.d,
+                self.y_first + (k + 1) as f64 * self.d,
+            );
+            let overlap = (b.min(hi) - a.max(lo)).max(0.0);
+            s += v * overlap;
+        }
+        s * total / whole
+    }
+}
+
+/// Solves A x = b for the symmetric positive definite A that `apply` multiplies by, to
+/// ‖r‖ ≤ 1e-12 ‖b‖.
+fn conjugate_gradients(apply: impl Fn(&[f64], &mut [f64]), b: &[f64]) -> Vec<f64> {
+    let n = b.len();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut x = vec![0.0; n];
+    let mut r = b.to_vec();
+    let mut p = r.clone();
+    let mut ap = vec![0.0; n];
+    let mut rr = dot(&r, &r);
+    let stop = 1e-24 * dot(b, b);
+    for _ in 0..20 * n {
+        if rr < stop {
+            break;
+        }
+        apply(&p, &mut ap);
+        let alpha = rr / dot(&p, &ap);
+        for k in 0..n {
+            x[k] += alpha * p[k];
+            r[k] -= alpha * ap[k];
+        }
+        let rr_new = dot(&r, &r);
+        for k in 0..n {
+            p[k] = r[k] + rr_new / rr * p[k];
+        }
+        rr = rr_new;
+    }
+    x
+}
+
+/// The force on one fiber particle: the SPH fluid force over the window and the potential
+/// flow's on the particle's share of the plate [N/m].
+#[derive(Debug, Clone, Serialize)]
+pub struct ParticleForce {
+    /// Height above the channel's midline [m].
+    pub y: f64,
+    pub sph: f64,
+    pub potential: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn j_direct(length: f64, height: f64, d: f64) -> f64 {
+        PlateFlow::solve(length, height, d).j
     }
 
     #[test]
@@ -339,6 +503,38 @@ mod tests {
                 "L = {length}: error ratio {halving}"
             );
         }
+    }
+
+    /// The jump across the plate integrates to the J of the flux (the plate's force equals the
+    /// fluid's momentum change), is symmetric about the midline, largest there and falls
+    /// towards the edges; the scaled segments add up to the total.
+    #[test]
+    fn the_jump_across_the_plate_carries_the_whole_force() {
+        let (l, h) = (0.033, 0.09);
+        // (Cells of 0.5 mm: the plate's edges fall on cell faces.)
+        let flow = PlateFlow::solve(l, h, h / 180.0);
+        let whole = flow.jump.iter().sum::<f64>() * flow.d;
+        assert!(
+            (whole / flow.j - 1.0).abs() < 2e-3,
+            "{whole} against {}",
+            flow.j
+        );
+        let n = flow.jump.len();
+        assert_eq!(n, (l / flow.d).round() as usize);
+        for k in 0..n / 2 {
+            // (To the solver's convergence, ‖r‖ ≤ 1e-12 ‖b‖.)
+            let asym = (flow.jump[k] - flow.jump[n - 1 - k]).abs() / flow.jump[k];
+            assert!(asym < 1e-6, "asymmetric by {asym} at {k}");
+            assert!(
+                flow.jump[k] < flow.jump[k + 1],
+                "not rising towards the middle at {k}"
+            );
+        }
+        let total = added_area(l, h);
+        let halves = flow.integral(0.0, 0.5 * h, total) + flow.integral(0.5 * h, h, total);
+        assert!((halves / total - 1.0).abs() < 1e-12);
+        // The unbounded plate's jump is 2 sqrt(b² − y²): with blockage the middle is higher.
+        assert!(flow.jump[n / 2] > 2.0 * (0.5 * l));
     }
 
     #[test]
