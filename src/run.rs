@@ -348,7 +348,11 @@ pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<Ru
             path.display()
         );
     }
-    if ck.case_hash != case_hash(&case) {
+    // The case as the run wrote it: `case.toml` byte for byte (which also holds for a run
+    // started by a version that knew fewer keys, whose defaults change nothing), or the same
+    // case as this version writes it.
+    let written = std::fs::read(&case_path).map_err(|e| Error::io(&case_path, e))?;
+    if ck.case_hash != case_hash(&case) && ck.case_hash != checkpoint::fnv1a(&written) {
         return Err(Error::Resume(format!(
             "{} was written for a different case than {}: the case changed since",
             path.display(),

@@ -115,6 +115,40 @@ fn resume_refuses_a_changed_case() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A run started by a version that knew fewer case keys resumes: its `case.toml` lacks a key
+/// that has since been added (at its default), and its checkpoint holds the hash of that file.
+#[test]
+fn resume_takes_a_case_written_before_a_key_was_added() {
+    use fibersph::output::checkpoint;
+    let case = builtin("vibration", &["time.t_end=0.002"]);
+    let dir = tmpdir("older-case");
+    run::run(&case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
+    let text = String::from_utf8(read(&dir, "case.toml")).unwrap();
+    let older: String = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("pressure_offset"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert!(older.len() < text.len(), "the case names the key");
+    std::fs::write(dir.join("case.toml"), &older).unwrap();
+    // The hash the older version wrote: of its own case.toml (this version's case, parsed
+    // from it, has the key and another hash).
+    let (mut ck, _, _) = checkpoint::read_latest(&dir).unwrap();
+    assert_ne!(ck.case_hash, checkpoint::fnv1a(older.as_bytes()));
+    ck.case_hash = checkpoint::fnv1a(older.as_bytes());
+    checkpoint::write(&dir, &ck).unwrap();
+    run::resume(&RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
+    // Edited otherwise, it is refused as before.
+    std::fs::write(
+        dir.join("case.toml"),
+        older.replace("ei = 0.0028", "ei = 0.0029"),
+    )
+    .unwrap();
+    let err = run::resume(&RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("different case"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Starts `fibersph run` on a 0.1 m × 0.04 m channel at dx = 2 mm into `dir`, with more
 /// `--set` overrides.
 fn spawn_small_channel(dir: &Path, threads: usize, set: &[&str]) -> std::process::Child {
