@@ -23,6 +23,7 @@
 //! | the paper's study (`fibersph paper`) | [`paper`] |
 //! | studies of several runs: keep, resume, side by side | [`study`] |
 //! | the exact start-up channel flow (`fibersph validate channel`) | [`validate::channel`] |
+//! | the added mass of a plate across the channel (`fibersph validate added-mass`) | [`validate::added_mass`] |
 //!
 //! The library never prints: it logs through `tracing` and reports progress through a
 //! callback; the binary sets up logging and the progress bar.
