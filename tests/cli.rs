@@ -444,6 +444,16 @@ fn validate_timestep_small() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `head` followed by `--set S` for each of `sets`.
+fn args_with_sets(head: &[&str], sets: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = head.iter().map(|s| s.to_string()).collect();
+    for s in sets {
+        args.push("--set".into());
+        args.push(s.to_string());
+    }
+    args
+}
+
 /// `fibersph validate channel`: runs the channel into `--out`, prints the table, writes
 /// `channel.json` and exits 0 when within the tolerances; `--from` compares an existing run
 /// and exits 1 when outside them (here: held to a tolerance below what it reaches); a second
@@ -459,21 +469,17 @@ fn validate_channel_runs_compares_and_fails_outside_tolerance() {
         "cohesion.enabled=false",
         "time.t_end=0.1",
     ];
-    let mut args: Vec<String> = [
-        "validate",
-        "channel",
-        "--threads",
-        "1",
-        "--check-from",
-        "0.05",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for s in small {
-        args.push("--set".into());
-        args.push(s.into());
-    }
+    let mut args = args_with_sets(
+        &[
+            "validate",
+            "channel",
+            "--threads",
+            "1",
+            "--check-from",
+            "0.05",
+        ],
+        &small,
+    );
     args.push("--out".into());
     args.push(dir.to_string_lossy().into());
     let out = bin().args(&args).output().unwrap();
@@ -688,14 +694,7 @@ fn validate_added_mass_runs_compares_and_refuses_a_flexible_fiber() {
         "fiber.0.length=0.008",
         "fiber.0.center=[0.02, 0.01]",
     ];
-    let mut args: Vec<String> = ["validate", "added-mass", "--threads", "1"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    for s in small {
-        args.push("--set".into());
-        args.push(s.into());
-    }
+    let args = args_with_sets(&["validate", "added-mass", "--threads", "1"], &small);
     let mut run = args.clone();
     run.push("--out".into());
     run.push(dir.to_string_lossy().into());
