@@ -1054,12 +1054,8 @@ fn cmd_validate_channel(
             if !case.fiber.is_empty() {
                 anyhow::bail!("the channel validation runs without a fiber");
             }
-            if holds_another_case(out, &case) {
-                return Ok(2);
-            }
-            let interrupt = interrupt_flag();
-            if let StudyCase::Stopped(code) =
-                study_case("channel", out, threads, &interrupt, || Ok(case.clone()))?
+            if let Some(code) =
+                run_validation_case("channel", out, threads, &interrupt_flag(), &case)?
             {
                 return Ok(code);
             }
@@ -1074,11 +1070,38 @@ fn cmd_validate_channel(
         }
     })?;
     print!("{}", fibersph::validate::channel::table(&rep));
-    let json = dir.join("channel.json");
-    fibersph::output::write_atomic(&json, serde_json::to_string_pretty(&rep)?.as_bytes())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
-    println!("written: {}", json.display());
-    Ok(if rep.passed { 0 } else { 1 })
+    write_report(&dir.join("channel.json"), &rep, rep.passed)
+}
+
+/// Runs `case` into `out` for the validation `name` ([`study_case`]: a finished run of the
+/// same case is kept, an interrupted one resumed), stopping when `interrupt` is set.
+/// `Some(code)` when the caller must stop with that exit code: `out` holds another case, or
+/// the run was interrupted or diverged.
+fn run_validation_case(
+    name: &str,
+    out: &Path,
+    threads: usize,
+    interrupt: &Arc<AtomicBool>,
+    case: &case::Case,
+) -> Result<Option<i32>> {
+    if holds_another_case(out, case) {
+        return Ok(Some(2));
+    }
+    Ok(
+        match study_case(name, out, threads, interrupt, || Ok(case.clone()))? {
+            StudyCase::Stopped(code) => Some(code),
+            _ => None,
+        },
+    )
+}
+
+/// Writes a validation's report to `path` as JSON, says so, and gives the exit code: 0 when
+/// it `passed`, 1 otherwise.
+fn write_report(path: &Path, report: &impl serde::Serialize, passed: bool) -> Result<i32> {
+    fibersph::output::write_atomic(path, serde_json::to_string_pretty(report)?.as_bytes())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    println!("written: {}", path.display());
+    Ok(if passed { 0 } else { 1 })
 }
 
 /// `fibersph validate added-mass`: runs (or takes) the rigid plate across the channel and
@@ -1122,12 +1145,8 @@ fn cmd_validate_added_mass(
                     WINDOW.1
                 );
             }
-            if holds_another_case(out, &case) {
-                return Ok(2);
-            }
-            let interrupt = interrupt_flag();
-            if let StudyCase::Stopped(code) =
-                study_case("added-mass", out, threads, &interrupt, || Ok(case.clone()))?
+            if let Some(code) =
+                run_validation_case("added-mass", out, threads, &interrupt_flag(), &case)?
             {
                 return Ok(code);
             }
@@ -1136,11 +1155,7 @@ fn cmd_validate_added_mass(
     };
     let rep = compare(&dir, WINDOW, tolerance)?;
     print!("{}", table(&rep));
-    let json = dir.join("added_mass.json");
-    fibersph::output::write_atomic(&json, serde_json::to_string_pretty(&rep)?.as_bytes())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", json.display()))?;
-    println!("written: {}", json.display());
-    Ok(if rep.passed { 0 } else { 1 })
+    write_report(&dir.join("added_mass.json"), &rep, rep.passed)
 }
 
 /// The column heads of [`print_differences`].
@@ -1275,13 +1290,7 @@ fn cmd_validate_timestep(
     ];
     let interrupt = interrupt_flag();
     for (name, case) in &variants {
-        let dir = out.join(name);
-        if holds_another_case(&dir, case) {
-            return Ok(2);
-        }
-        if let StudyCase::Stopped(code) =
-            study_case(name, &dir, threads, &interrupt, || Ok(case.clone()))?
-        {
+        if let Some(code) = run_validation_case(name, &out.join(name), threads, &interrupt, case)? {
             return Ok(code);
         }
     }
