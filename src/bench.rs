@@ -136,3 +136,96 @@ pub fn measure(
         })
     })
 }
+
+/// The median of `repeat` measurements at one thread count, with the spread.
+#[derive(Debug, Clone)]
+pub struct Median {
+    pub case: String,
+    /// The instruction set of the pair loops.
+    pub isa: &'static str,
+    /// The median measurement by rate.
+    pub median: BenchResult,
+    /// The slowest and fastest rate [updates/s].
+    pub min: f64,
+    pub max: f64,
+    pub runs: usize,
+}
+
+/// [`measure`] `repeat` times (at least once) at each thread count in `threads`, 20 untimed
+/// steps before each; `each` sees every thread count's median as it comes.
+pub fn measure_all(
+    start: &Start,
+    steps: u64,
+    threads: &[usize],
+    repeat: usize,
+    each: &mut dyn FnMut(&Median),
+) -> Result<Vec<Median>, String> {
+    let isa = crate::fluid::batch::Isa::detected().name();
+    threads
+        .iter()
+        .map(|&t| {
+            let mut runs = (0..repeat.max(1))
+                .map(|_| measure(start, steps, 20, t))
+                .collect::<Result<Vec<_>, _>>()?;
+            runs.sort_by(|a, b| a.updates_per_s.total_cmp(&b.updates_per_s));
+            let m = Median {
+                case: start.case().name.clone(),
+                isa,
+                min: runs[0].updates_per_s,
+                max: runs[runs.len() - 1].updates_per_s,
+                runs: runs.len(),
+                median: runs[runs.len() / 2].clone(),
+            };
+            each(&m);
+            Ok(m)
+        })
+        .collect()
+}
+
+impl Median {
+    /// Two lines: the rate with its spread, and the time per step of each phase.
+    pub fn text(&self) -> String {
+        let m = &self.median;
+        let ph = &m.phase_per_step_s;
+        let mem = m
+            .peak_memory_bytes
+            .map_or("n/a".to_string(), |b| format!("{:.1} MB", b as f64 / 1e6));
+        format!(
+            "fibersph-{} case={} threads={} isa={} particles={} steps={} wall_s={:.2} \
+             updates_per_s={:.3e} (min {:.3e}, max {:.3e}, {} runs)\n  per step [us]: \
+             neighbors {:.1} ({} builds, {:.2} pairs/particle), density {:.1}, forces {:.1}, \
+             fiber {:.1}, integrate {:.1}; peak memory {mem}\n",
+            crate::VERSION,
+            self.case,
+            m.threads,
+            self.isa,
+            m.n_fluid,
+            m.steps,
+            m.wall_s,
+            m.updates_per_s,
+            self.min,
+            self.max,
+            self.runs,
+            ph.neighbors * 1e6,
+            m.pair_list_builds,
+            m.pairs_per_particle,
+            ph.density * 1e6,
+            ph.forces * 1e6,
+            ph.fiber * 1e6,
+            ph.integrate * 1e6,
+        )
+    }
+
+    /// The record of `--json`.
+    pub fn json(&self) -> serde_json::Value {
+        let m = &self.median;
+        serde_json::json!({
+            "case": self.case, "threads": m.threads, "isa": self.isa, "particles": m.n_fluid,
+            "particles_total": m.n_total, "steps": m.steps, "wall_s": m.wall_s,
+            "updates_per_s": m.updates_per_s, "updates_per_s_min": self.min,
+            "updates_per_s_max": self.max, "runs": self.runs, "phase_per_step_s": m.phase_per_step_s,
+            "pair_list_builds": m.pair_list_builds,
+            "pairs_per_particle": m.pairs_per_particle, "peak_memory_bytes": m.peak_memory_bytes,
+        })
+    }
+}

@@ -712,6 +712,10 @@ pub enum CaseError {
         value: String,
         allowed: String,
     },
+    /// A valid case that the command asked of it cannot use (a validation of a fiber given a
+    /// case without one, a flexible fiber where a rigid one is compared, ...).
+    #[error("{source_name}: {why}")]
+    Unsuitable { source_name: String, why: String },
     /// No built-in case of that name and no such file.
     #[error("no case file or built-in case named '{0}' (built-in: {names})", names = builtin_names())]
     Unknown(String),
@@ -1355,7 +1359,69 @@ impl Case {
         }
     }
 
-    /// Particle mass of fiber i [kg per m of depth].
+    /// What `fibersph check` says of the case beside "valid": particles, spacing and
+    /// smoothing length, mass, ν, velocity scale, Re, Mach, the time-step limits and the
+    /// binding one, the step estimate, each fiber's numbers, and any warnings.
+    pub fn check_text(&self) -> String {
+        use std::fmt::Write as _;
+        let mut text = String::new();
+        macro_rules! out {
+            ($($a:tt)*) => {{
+                let _ = writeln!(text, $($a)*);
+            }};
+        }
+        let c = self;
+        let d = c.derived();
+        out!("  particles        {} fluid + {} wall", d.n_fluid, d.n_wall);
+        out!(
+            "  dx, h            {:.4e} m, {:.4e} m (support {:.4e} m)",
+            c.domain.dx,
+            d.h,
+            2.0 * d.h
+        );
+        out!("  particle mass    {:.4e} kg per m of depth", d.mass);
+        out!("  nu               {:.4e} m^2/s", d.nu);
+        out!(
+            "  velocity scale   {:.4e} m/s (min of free acceleration and laminar centreline)",
+            d.u_ref
+        );
+        out!("  Re = U H / nu    {:.4e}", d.reynolds);
+        out!("  Mach = U / c     {:.4e}", d.mach);
+        out!(
+            "  dt limits        acoustic {:.4e} s, viscous {:.4e} s, force {:.4e} s, fiber {:.4e} s",
+            d.dt_acoustic, d.dt_viscous, d.dt_force, d.dt_fiber
+        );
+        out!("  dt               {:.4e} s ({})", d.dt, d.binding.name());
+        out!(
+            "  steps            about {} (dt along the freely accelerating flow; a drag slows it: fewer)",
+            d.steps_estimate
+        );
+        for (i, f) in d.fibers.iter().enumerate() {
+            out!(
+                "  fiber {i}          {} particles, spacing {:.4e} m, EI {:.4e} J m, EA {:.4e} N",
+                f.particles,
+                f.spacing,
+                f.ei,
+                f.ea
+            );
+            out!(
+                "                   expected tension {:.4e} N/m, stretch {:.3e}; dt limits tension {:.4e} s, bending {:.4e} s",
+                f.expected_tension, f.expected_stretch, f.dt_tension, f.dt_bending
+            );
+        }
+        if d.mach > 0.1 {
+            out!(
+                "  warning: Mach {:.3} > 0.1: density errors ~ Ma^2 = {:.1} %; raise fluid.sound_speed",
+                d.mach,
+                100.0 * d.mach * d.mach
+            );
+        }
+        if let Some(w) = c.pressure_offset_warning() {
+            out!("  warning: {w}");
+        }
+        text
+    }
+
     /// The warning that `fluid.pressure_offset` > 0 earns: the square lattice at rest is
     /// unstable under a uniform positive pressure (docs/fluid-fidelity.md).
     pub fn pressure_offset_warning(&self) -> Option<String> {
@@ -1369,6 +1435,7 @@ impl Case {
         })
     }
 
+    /// Particle mass of fiber i [kg per m of depth].
     pub fn fiber_mass(&self, i: usize) -> f64 {
         self.fiber[i]
             .mass

@@ -61,6 +61,43 @@ pub struct RunReport {
     pub last: Sample,
 }
 
+impl RunReport {
+    /// The short summary `fibersph run` prints on stdout: where it finished, u_mean, the
+    /// drag and the fiber's ends, the output directory.
+    pub fn summary(&self) -> String {
+        let s = &self.last;
+        let mut text = format!(
+            "finished at t = {:.5} s after {} steps\n  u_mean          {:.5e} m/s\n",
+            self.t, self.steps, s.u_mean
+        );
+        if let Some(d) = &s.drag {
+            text += &format!(
+                "  drag_x          {:.5e} N/m (pressure {:.5e}, viscous {:.5e}; mean over the last sample interval)\n",
+                d.x, d.pressure_x, d.viscous_x
+            );
+        }
+        if let Some(f) = &s.fiber {
+            text += &format!(
+                "  fiber ends      ({:.5e}, {:.5e}) m and ({:.5e}, {:.5e}) m; profile length {:.5e} m\n",
+                f.end1[0], f.end1[1], f.end2[0], f.end2[1], f.profile_length
+            );
+        }
+        text += &format!("  outputs         {}\n", self.out_dir.display());
+        text
+    }
+}
+
+/// Where to look after a divergence in the run directory `out_dir`: the blow-up snapshot,
+/// the last snapshot, the series.
+pub fn divergence_hint(out_dir: &Path, d: &crate::Divergence) -> String {
+    let o = out_dir.display();
+    format!(
+        "what was written is valid: open {o}/blowup_{}.vtp (the particles around particle {}) or \
+         the last snapshot in {o}/vtk/fluid.pvd; rows up to the divergence are in {o}/series.csv",
+        d.step, d.particle
+    )
+}
+
 struct Writers {
     series: SeriesWriter,
     profile: Option<(ProfileWriter, usize)>,

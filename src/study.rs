@@ -138,6 +138,82 @@ pub fn side_by_side<T: Send>(
     Ok(results.into_inner().expect("results lock"))
 }
 
+/// What a study tells its caller while it runs (the command line prints these).
+pub trait Observer: Sync {
+    /// The progress callback of case `name`; `alone`: the only case running (else several
+    /// run side by side and their reports interleave). Dropped when the case ends.
+    fn progress(&self, name: &str, alone: bool) -> Box<dyn FnMut(&Progress) + Send>;
+    /// Case `name` is about to be taken up in `state`.
+    fn starting(&self, name: &str, state: CaseState);
+    /// Case `name` ended so.
+    fn ended(&self, name: &str, outcome: &Outcome);
+}
+
+/// How a study of several cases ended.
+#[derive(Debug)]
+pub enum Ended {
+    /// Every case finished (now or earlier).
+    Finished,
+    /// A case was interrupted or diverged (the first such, by index): its name and the error.
+    Stopped(String, Error),
+    /// Interrupted before some case started.
+    Interrupted,
+}
+
+/// Runs the cases `(name, dir)` of a study ([`run_case`] each, `fresh(i)` giving the case
+/// to start the i-th afresh), one after another (`jobs` = 1: the first that stops ends the
+/// study) or `jobs` at a time on `threads / jobs` threads each ([`side_by_side`]: no further
+/// case starts once `interrupt` is set).
+pub fn run_cases(
+    cases: &[(String, std::path::PathBuf)],
+    jobs: usize,
+    threads: usize,
+    interrupt: &Arc<AtomicBool>,
+    observer: &dyn Observer,
+    fresh: impl Fn(usize) -> Result<Case, Error> + Sync,
+) -> Result<Ended, Error> {
+    let one = |i: usize, per: usize, alone: bool| -> Result<Outcome, Error> {
+        let (name, dir) = &cases[i];
+        let state = state_of(dir);
+        observer.starting(name, state);
+        let mut progress = observer.progress(name, alone);
+        let outcome = run_case(dir, state, per, interrupt, &mut *progress, || fresh(i));
+        drop(progress);
+        if let Ok(o) = &outcome {
+            observer.ended(name, o);
+        }
+        outcome
+    };
+    let jobs = jobs.clamp(1, cases.len().max(1));
+    if jobs == 1 {
+        for (i, (name, _)) in cases.iter().enumerate() {
+            if let Outcome::Stopped(e) = one(i, threads, true)? {
+                return Ok(Ended::Stopped(name.clone(), e));
+            }
+        }
+        return Ok(Ended::Finished);
+    }
+    let outcomes = side_by_side(cases.len(), jobs, threads, interrupt, |i, per| {
+        one(i, per, false)
+    })?;
+    let mut not_started = false;
+    for (i, outcome) in outcomes.into_iter().enumerate() {
+        match outcome {
+            None => not_started = true,
+            Some(o) => {
+                if let Outcome::Stopped(e) = o? {
+                    return Ok(Ended::Stopped(cases[i].0.clone(), e));
+                }
+            }
+        }
+    }
+    Ok(if not_started || interrupt.load(Ordering::SeqCst) {
+        Ended::Interrupted
+    } else {
+        Ended::Finished
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -236,5 +312,86 @@ mod tests {
         flag.store(true, Ordering::SeqCst);
         let out = side_by_side(3, 2, 2, &flag, |i, _| i).unwrap();
         assert_eq!(out, [None, None, None]);
+    }
+
+    /// An observer that records what it is told.
+    #[derive(Default)]
+    struct Record(Mutex<Vec<String>>);
+
+    impl Observer for Record {
+        fn progress(&self, _: &str, _: bool) -> Box<dyn FnMut(&Progress) + Send> {
+            Box::new(|_| {})
+        }
+        fn starting(&self, name: &str, state: CaseState) {
+            self.0.lock().unwrap().push(format!("{name} {state:?}"));
+        }
+        fn ended(&self, name: &str, outcome: &Outcome) {
+            let what = match outcome {
+                Outcome::Kept => "kept",
+                Outcome::Ran(_) => "ran",
+                Outcome::Stopped(_) => "stopped",
+            };
+            self.0.lock().unwrap().push(format!("{name} {what}"));
+        }
+    }
+
+    #[test]
+    fn a_study_runs_its_cases_side_by_side_then_keeps_them_and_stops_at_an_interruption() {
+        let dir = tmpdir("run-cases");
+        let cases: Vec<(String, std::path::PathBuf)> = ["a", "b", "c"]
+            .iter()
+            .map(|n| (n.to_string(), dir.join(n)))
+            .collect();
+        let t_end = ["time.t_end=0.002", "time.t_end=0.003", "time.t_end=0.004"];
+        let flag = Arc::new(AtomicBool::new(false));
+        let record = Record::default();
+        let ended = run_cases(&cases, 2, 2, &flag, &record, |i| Ok(small(t_end[i]))).unwrap();
+        assert!(matches!(ended, Ended::Finished), "{ended:?}");
+        let mut said = record.0.lock().unwrap().clone();
+        said.sort();
+        assert_eq!(
+            said,
+            ["a Fresh", "a ran", "b Fresh", "b ran", "c Fresh", "c ran"]
+        );
+        for (i, (_, d)) in cases.iter().enumerate() {
+            assert!(!holds_another_case(d, &small(t_end[i])));
+        }
+        // Again, one at a time: every case is kept, none is built.
+        let record = Record::default();
+        let ended = run_cases(&cases, 1, 1, &flag, &record, |_| panic!("kept, not run")).unwrap();
+        assert!(matches!(ended, Ended::Finished));
+        let said = record.0.lock().unwrap().clone();
+        assert_eq!(
+            said,
+            ["a Done", "a kept", "b Done", "b kept", "c Done", "c kept"]
+        );
+        // A new case interrupted in its run ends the study there: the cases after it are not
+        // taken up.
+        let more: Vec<(String, std::path::PathBuf)> = ["d", "e"]
+            .iter()
+            .map(|n| (n.to_string(), dir.join(n)))
+            .collect();
+        struct Stop<'a>(Record, &'a AtomicBool);
+        impl Observer for Stop<'_> {
+            fn progress(&self, _: &str, _: bool) -> Box<dyn FnMut(&Progress) + Send> {
+                Box::new(|_| {})
+            }
+            fn starting(&self, name: &str, state: CaseState) {
+                self.1.store(true, Ordering::SeqCst);
+                self.0.starting(name, state)
+            }
+            fn ended(&self, name: &str, outcome: &Outcome) {
+                self.0.ended(name, outcome)
+            }
+        }
+        let stop = Stop(Record::default(), &flag);
+        let ended = run_cases(&more, 1, 1, &flag, &stop, |_| Ok(small("time.t_end=0.002")));
+        assert!(
+            matches!(ended, Ok(Ended::Stopped(ref n, Error::Interrupted { .. })) if n == "d"),
+            "{ended:?}"
+        );
+        assert_eq!(*stop.0 .0.lock().unwrap(), ["d Fresh", "d stopped"]);
+        assert_eq!(state_of(&dir.join("e")), CaseState::Fresh);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -188,6 +188,80 @@ impl Report {
         let hi = spans.get(k + 1).map_or(f64::INFINITY, |n| n.u_start);
         Some(((lo, hi), fit::power_law(u, &self.drag_smoothed, lo, hi)))
     }
+
+    /// What `fibersph analyze` prints of the run in `dir`: the samples, the fits, the
+    /// breakpoint, the final drag, the modes, the shedding onset, the files written.
+    pub fn text(&self, dir: &Path) -> String {
+        use std::fmt::Write as _;
+        let mut text = String::new();
+        macro_rules! out {
+            ($($a:tt)*) => {{
+                let _ = writeln!(text, $($a)*);
+            }};
+        }
+        out!(
+            "analysed {} ({} samples, t = {:.4} s, u_mean = {:.4} m/s)",
+            dir.display(),
+            self.samples,
+            self.t_last,
+            self.u_last
+        );
+        if let Some(d) = &self.drag {
+            let show = |name: &str, f: &Option<fit::PowerFit>| {
+                match f {
+                Some(f) => format!(
+                    "  {name:<22} D = {:.4e} U^{:.3} (± {:.3}), R² = {:.4}, {} points, U = {:.3}-{:.3} m/s",
+                    f.alpha, f.beta, f.beta_se, f.r2, f.n, f.u_min, f.u_max
+                ),
+                None => format!("  {name:<22} (too few points)"),
+            }
+            };
+            out!("{}", show("drag fit", &d.fit));
+            if let Some(b) = d.u_break {
+                out!(
+                    "  breakpoint             U = {b:.3} m/s ({})",
+                    if d.u_break_detected {
+                        "largest jump of C_D"
+                    } else {
+                        "given"
+                    }
+                );
+            }
+            out!("{}", show("below the breakpoint", &d.fit_below));
+            out!("{}", show("above the breakpoint", &d.fit_above));
+            out!("{}", show("drag per unit length", &d.fit_per_length));
+            out!(
+                "  final                  drag {:.4e} N/m, C_D {:.4}, profile length {:.4e} m",
+                d.final_drag,
+                d.final_drag_coefficient,
+                d.final_profile_length
+            );
+        }
+        for m in &self.modes {
+            out!(
+                "  mode {:<10} from t = {:.4} s (u_mean = {:.4} m/s){}",
+                m.mode.name(),
+                m.t_start,
+                m.u_start,
+                m.frequency_hz
+                    .map_or(String::new(), |f| format!(", {f:.2} Hz")),
+            );
+        }
+        if let Some(o) = self.shedding_onset {
+            out!(
+                "  shedding onset         t = {:.4} s, u_mean = {:.4} m/s",
+                o.t,
+                o.u
+            );
+        }
+        out!(
+            "  wrote {}/summary.json and {} figures in {}/figures/ (SVG, PNG, and the CSV of each)",
+            dir.display(),
+            self.figures.len(),
+            dir.display()
+        );
+        text
+    }
 }
 
 /// The case of run directory `dir`, from its `case.toml`.

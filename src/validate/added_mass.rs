@@ -32,7 +32,7 @@
 //! the case must switch it off.
 
 use crate::analysis::{AnalysisError, Table};
-use crate::case::{Case, Constraint};
+use crate::case::{self, Case, CaseError, Constraint};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -87,6 +87,15 @@ pub struct AddedMassReport {
     /// The plate length whose added mass the SPH drag is [m], and its excess over L in dx.
     pub effective_length: f64,
     pub excess_over_dx: f64,
+    /// The length the fiber's particles cover, N × spacing [m] (each particle carries one
+    /// spacing of the plate, so the row reaches half a spacing past each end: L + spacing with
+    /// the particles at the ends), the drag ρ J(N × spacing) dU/dt of a plate that long [N/m],
+    /// and the SPH drag against it [-]: what is left beyond the row's extent.
+    pub particle_extent: f64,
+    pub drag_reference_extent: f64,
+    pub rel_error_extent: f64,
+    /// The window in [`SUB_WINDOWS`] consecutive parts: whether the excess holds or grows.
+    pub parts: Vec<WindowPart>,
     /// Allowed |rel_error| [-].
     pub tolerance: f64,
     pub passed: bool,
@@ -137,6 +146,57 @@ pub fn unsuitable(case: &Case) -> Option<String> {
         return Some("the case has no fluid (fluid.enabled = false)".into());
     }
     None
+}
+
+/// The validation's own overrides, before the user's: the fiber held rigid, no porous layer,
+/// to 12 ms (past [`WINDOW`]), a sample every 0.2 ms, no snapshots.
+pub const OVERRIDES: [&str; 5] = [
+    "fiber.0.constraint=rigid",
+    "porous.enabled=false",
+    "time.t_end=0.012",
+    "output.sample_every=2e-4",
+    "output.vtk_every=0",
+];
+
+/// The case of `fibersph validate added-mass`: `spec` with [`OVERRIDES`] and then the user's
+/// `set`; refused when [`unsuitable`] or when it ends before the window.
+pub fn case_for(spec: &str, set: &[String]) -> Result<Case, CaseError> {
+    let mut own: Vec<String> = OVERRIDES.iter().map(|s| s.to_string()).collect();
+    own.extend(set.iter().cloned());
+    let loaded = case::load(spec, &own)?;
+    let c = loaded.case;
+    let why = unsuitable(&c).or_else(|| {
+        (c.time.t_end < WINDOW.1).then(|| {
+            format!(
+                "time.t_end = {} s ends before the comparison window ({} – {} s)",
+                c.time.t_end, WINDOW.0, WINDOW.1
+            )
+        })
+    });
+    match why {
+        Some(why) => Err(CaseError::Unsuitable {
+            source_name: loaded.source_name,
+            why,
+        }),
+        None => Ok(c),
+    }
+}
+
+/// The parts of the window in [`AddedMassReport::parts`].
+pub const SUB_WINDOWS: usize = 4;
+
+/// One part of the comparison window.
+#[derive(Debug, Clone, Serialize)]
+pub struct WindowPart {
+    /// From and to [s] (rows of the series).
+    pub t0: f64,
+    pub t1: f64,
+    /// dU/dt from u_mean [m/s²] and the mean SPH drag [N/m] over the part.
+    pub du_dt: f64,
+    pub drag_sph: f64,
+    /// SPH / ρ J dU/dt − 1 with J of the plate's length and of the particles' extent [-].
+    pub rel_error: f64,
+    pub rel_error_extent: f64,
 }
 
 /// Compares the run in `dir` (its `case.toml` and `series.csv`) with the added-mass force
@@ -193,6 +253,29 @@ pub fn compare(
     let drag_reference = rho * j * du_dt;
     let effective_length = length_of(drag_sph / (rho * du_dt), h);
     let rel_error = (drag_sph - drag_reference) / drag_reference;
+    let layout = case.fiber[0].layout(case.domain.dx);
+    let particle_extent = layout.positions.len() as f64 * layout.spacing;
+    let j_extent = added_area(particle_extent, h);
+    let drag_reference_extent = rho * j_extent * du_dt;
+    // The window in parts: rows ia ..= ib split into SUB_WINDOWS runs of rows.
+    let parts = (0..SUB_WINDOWS)
+        .filter_map(|k| {
+            let a = ia + (ib - ia) * k / SUB_WINDOWS;
+            let b = ia + (ib - ia) * (k + 1) / SUB_WINDOWS;
+            (b > a).then(|| {
+                let du = (u[b] - u[a]) / (t[b] - t[a]);
+                let d = drag[a + 1..=b].iter().sum::<f64>() / (b - a) as f64;
+                WindowPart {
+                    t0: t[a],
+                    t1: t[b],
+                    du_dt: du,
+                    drag_sph: d,
+                    rel_error: d / (rho * j * du) - 1.0,
+                    rel_error_extent: d / (rho * j_extent * du) - 1.0,
+                }
+            })
+        })
+        .collect();
     let per_particle = per_particle(dir, &case, (t0, t1), rho * du_dt, j)?;
     let excess = |f: &[&ParticleForce]| {
         let (s, p) = f
@@ -224,6 +307,10 @@ pub fn compare(
         rel_error,
         effective_length,
         excess_over_dx: (effective_length - l) / case.domain.dx,
+        particle_extent,
+        drag_reference_extent,
+        rel_error_extent: drag_sph / drag_reference_extent - 1.0,
+        parts,
         tolerance,
         passed: rel_error.abs() <= tolerance,
         per_particle,
@@ -295,8 +382,24 @@ pub fn table(r: &AddedMassReport) -> String {
          \x20 drag, rho J dU/dt           {fr:.4} N/m   (unbounded plate: {fu:.4})\n\
          \x20 SPH / reference - 1         {e:+.2} %   (tolerance {tol:.1} %)\n\
          \x20 plate length of the SPH drag {le:.5} m = L {ex:+.2} dx\n\
+         \x20 against the particles' extent N ds = {pe:.5} m: rho J dU/dt = {fe:.4} N/m, SPH {ee:+.2} %\n\
+         {split}\
          {parts}\
          {res}\n",
+        pe = r.particle_extent,
+        fe = r.drag_reference_extent,
+        ee = 100.0 * r.rel_error_extent,
+        split = r
+            .parts
+            .iter()
+            .map(|p| format!(
+                "  {:.4} – {:.4} s: SPH / reference - 1 {:+.1} % (L), {:+.1} % (N ds)\n",
+                p.t0,
+                p.t1,
+                100.0 * p.rel_error,
+                100.0 * p.rel_error_extent
+            ))
+            .collect::<String>(),
         parts = match (r.mid_excess, r.end_excess) {
             (Some(m), Some(e)) => format!(
                 "  per particle, SPH / potential - 1: {:+.1} % at the midline, {:+.1} % at the \

@@ -25,7 +25,7 @@
 
 use crate::analysis::{AnalysisError, Table};
 use crate::boundary::body_force::Schedule;
-use crate::case::Case;
+use crate::case::{self, Case, CaseError};
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -239,6 +239,28 @@ pub struct ChannelReport {
 
 /// The spacing of the wall-force table [s].
 pub const EVERY: f64 = 0.05;
+
+/// The case of `fibersph validate channel`: the built-in `channel` to t = 1.5 s without
+/// snapshots, one profile bin per particle spacing (of the case as `set` makes it), then the
+/// user's `set`; refused with a fiber.
+pub fn case_for(set: &[String]) -> Result<Case, CaseError> {
+    let mut own: Vec<String> = ["time.t_end=1.5", "output.vtk_every=0"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let probe = case::load("channel", &[own.clone(), set.to_vec()].concat())?.case;
+    let bins = (probe.domain.height / probe.domain.dx).round() as u64;
+    own.push(format!("output.profile_bins={bins}"));
+    own.extend(set.iter().cloned());
+    let loaded = case::load("channel", &own)?;
+    if !loaded.case.fiber.is_empty() {
+        return Err(CaseError::Unsuitable {
+            source_name: loaded.source_name,
+            why: "the channel validation runs without a fiber".into(),
+        });
+    }
+    Ok(loaded.case)
+}
 /// The near-wall band of the v_rms figures [m].
 pub const NEAR_WALL: f64 = 8e-3;
 

@@ -12,6 +12,7 @@
 pub mod added_mass;
 pub mod channel;
 pub mod resolution;
+pub mod timestep;
 
 use crate::case::Case;
 use crate::particles::Kind;
@@ -50,6 +51,36 @@ pub struct ProfileCheck {
     pub l2_rel: f64,
     /// The tolerance it is held to [-].
     pub tolerance: f64,
+}
+
+/// The table `fibersph validate poiseuille` prints: each check's times, error, tolerance and
+/// verdict, then "passed" or "FAILED".
+pub fn poiseuille_table(checks: &[ProfileCheck]) -> String {
+    let mut s = String::from(
+        "Poiseuille flow (Morris 1997), L2 error of the binned u_x(y) / (F L^2 / 8 nu)\n",
+    );
+    s += &format!(
+        "{:>12} {:>12} {:>10} {:>10} {:>8}\n",
+        "t target [s]", "t [s]", "L2 / V0", "tolerance", "result"
+    );
+    for c in checks {
+        let tt = if c.t_target.is_infinite() {
+            "steady".to_string()
+        } else {
+            format!("{:.4}", c.t_target)
+        };
+        s += &format!(
+            "{:>12} {:>12.5} {:>10.4} {:>10} {:>8}\n",
+            tt,
+            c.t,
+            c.l2_rel,
+            c.tolerance,
+            if c.passed() { "pass" } else { "FAIL" }
+        );
+    }
+    let ok = checks.iter().all(|c| c.passed());
+    s += if ok { "passed\n" } else { "FAILED\n" };
+    s
 }
 
 impl ProfileCheck {
@@ -241,191 +272,6 @@ mod elastica_tests {
             assert!((v2 - v).abs() < 2e-5, "α = {a}: v/L {v2} vs {v}");
             assert!((d2 - d).abs() < 2e-5, "α = {a}: Δ/L {d2} vs {d}");
             assert!((t2 - t).abs() < 2e-5, "α = {a}: θ {t2} vs {t}");
-        }
-    }
-}
-
-/// The time-step study of the coupled case (`fibersph validate timestep`): the same case with
-/// dt = "auto", with a smaller acoustic number, and with the paper's fixed dt, each compared
-/// with the auto run; beside them the auto run with the fiber moved by a billionth of a metre,
-/// whose difference from the auto run is the run-to-run scatter of the (unsteady) flow itself.
-pub mod timestep {
-    use crate::analysis::{AnalysisError, Table};
-
-    /// How far the "scatter" variant moves the first fiber along x [m].
-    pub const NUDGE: f64 = 1e-9;
-
-    /// One variant against the reference at one time.
-    #[derive(Debug, Clone, serde::Serialize)]
-    pub struct Difference {
-        pub variant: String,
-        /// The time compared [s].
-        pub t: f64,
-        /// u_mean at t (linear between samples), reference and variant [m/s].
-        pub u_ref: f64,
-        pub u: f64,
-        /// Mean drag_x over (t − window, t], reference and variant [N/m].
-        pub drag_ref: f64,
-        pub drag: f64,
-        /// Distance between the two runs' first fiber end at t (linear between samples), over
-        /// the fiber length [-].
-        pub end_shift: f64,
-    }
-
-    impl Difference {
-        /// (u − u_ref)/u_ref [-].
-        pub fn du(&self) -> f64 {
-            (self.u - self.u_ref) / self.u_ref
-        }
-        /// (drag − drag_ref)/drag_ref [-].
-        pub fn ddrag(&self) -> f64 {
-            (self.drag - self.drag_ref) / self.drag_ref
-        }
-    }
-
-    /// The time average of an interval-mean column `v` (row k holds the mean over
-    /// (t_{k−1}, t_k]) over (t1 − window, t1]: each row weighted by its overlap with the window,
-    /// so runs sampled at slightly different times average over the same interval.
-    pub(crate) fn window_mean(t: &[f64], v: &[f64], t1: f64, window: f64) -> f64 {
-        let t0 = t1 - window;
-        let (mut s, mut w) = (0.0, 0.0);
-        for k in 1..t.len() {
-            let overlap = t[k].min(t1) - t[k - 1].max(t0);
-            if overlap > 0.0 && v[k].is_finite() {
-                s += overlap * v[k];
-                w += overlap;
-            }
-        }
-        if w > 0.0 {
-            s / w
-        } else {
-            f64::NAN
-        }
-    }
-
-    /// Column `v` at time `t1`, linear between the two rows around it.
-    pub(crate) fn at(t: &[f64], v: &[f64], t1: f64) -> f64 {
-        match t.iter().position(|&ti| ti >= t1) {
-            Some(0) => v[0],
-            Some(k) => {
-                let f = (t1 - t[k - 1]) / (t[k] - t[k - 1]);
-                v[k - 1] + f * (v[k] - v[k - 1])
-            }
-            None => *v.last().unwrap_or(&f64::NAN),
-        }
-    }
-
-    /// Compares the `series.csv` table `other` (variant `name`) with `reference` at the times
-    /// `marks` [s]: u_mean, the drag averaged over `window` [s] before each mark (drag_x rows are
-    /// interval means, so this is the time average), and the first fiber end over
-    /// `fiber_length` [m]. Marks beyond either run are left out.
-    pub fn compare(
-        name: &str,
-        reference: &Table,
-        other: &Table,
-        marks: &[f64],
-        window: f64,
-        fiber_length: f64,
-    ) -> Result<Vec<Difference>, AnalysisError> {
-        fn cols(tab: &Table) -> Result<[&[f64]; 5], AnalysisError> {
-            Ok([
-                tab.col("t")?,
-                tab.col("u_mean")?,
-                tab.col("drag_x")?,
-                tab.col("end1_x")?,
-                tab.col("end1_y")?,
-            ])
-        }
-        let (a, b) = (cols(reference)?, cols(other)?);
-        // A run ends within a sample interval of its t_end: a mark counts as reached if the
-        // last row lies within half an interval of it.
-        let last = |c: &[&[f64]; 5]| {
-            let t = &c[0];
-            let n = t.len();
-            let half = if n >= 2 {
-                0.5 * (t[n - 1] - t[n - 2])
-            } else {
-                0.0
-            };
-            t.last().copied().unwrap_or(0.0) + half
-        };
-        let mut out = Vec::new();
-        for &m in marks {
-            if m > last(&a) || m > last(&b) {
-                continue;
-            }
-            let (ea, eb) = (
-                (at(a[0], a[3], m), at(a[0], a[4], m)),
-                (at(b[0], b[3], m), at(b[0], b[4], m)),
-            );
-            out.push(Difference {
-                variant: name.to_string(),
-                t: m,
-                u_ref: at(a[0], a[1], m),
-                u: at(b[0], b[1], m),
-                drag_ref: window_mean(a[0], a[2], m, window),
-                drag: window_mean(b[0], b[2], m, window),
-                end_shift: (ea.0 - eb.0).hypot(ea.1 - eb.1) / fiber_length,
-            });
-        }
-        Ok(out)
-    }
-
-    /// The largest |du| and |ddrag| [-] and end shift over a variant's differences.
-    pub fn worst(d: &[Difference]) -> (f64, f64, f64) {
-        d.iter().fold((0.0f64, 0.0f64, 0.0f64), |w, x| {
-            (
-                w.0.max(x.du().abs()),
-                w.1.max(x.ddrag().abs()),
-                w.2.max(x.end_shift),
-            )
-        })
-    }
-
-    #[cfg(test)]
-    mod tests {
-        use super::*;
-
-        fn table(dir: &std::path::Path, name: &str, f: impl Fn(f64) -> (f64, f64, f64)) -> Table {
-            let mut s = String::from("t [s],u_mean [m/s],drag_x [N/m],end1_x [m],end1_y [m]\n");
-            for k in 0..=500 {
-                let t = k as f64 * 1e-3;
-                let (u, d, e) = f(t);
-                s += &format!("{t},{u},{d},{e},0.03\n");
-            }
-            let p = dir.join(name);
-            std::fs::write(&p, s).unwrap();
-            Table::read(&p).unwrap()
-        }
-
-        #[test]
-        fn compares_at_marks_with_window_means() {
-            let dir = std::env::temp_dir().join(format!("fibersph-dt-{}", std::process::id()));
-            std::fs::create_dir_all(&dir).unwrap();
-            let a = table(&dir, "a.csv", |t| {
-                (t, 10.0 + (t * 1e3).rem_euclid(2.0), 0.1)
-            });
-            // 2 % faster, the drag 5 % higher, the end 0.3 mm downstream.
-            let b = table(&dir, "b.csv", |t| {
-                (1.02 * t, 1.05 * (10.0 + (t * 1e3).rem_euclid(2.0)), 0.1003)
-            });
-            let d = compare("b", &a, &b, &[0.1, 0.5, 0.6], 0.1, 0.03).unwrap();
-            assert_eq!(d.len(), 2, "0.6 s lies beyond both runs");
-            for x in &d {
-                assert!((x.du() - 0.02).abs() < 1e-9);
-                assert!((x.ddrag() - 0.05).abs() < 1e-9);
-                assert!(
-                    (x.drag_ref - 10.5).abs() < 1e-9,
-                    "window mean {}",
-                    x.drag_ref
-                );
-                assert!((x.end_shift - 0.01).abs() < 1e-9);
-            }
-            let (du, dd, de) = worst(&d);
-            assert!(
-                (du - 0.02).abs() < 1e-9 && (dd - 0.05).abs() < 1e-9 && (de - 0.01).abs() < 1e-9
-            );
-            std::fs::remove_dir_all(&dir).unwrap();
         }
     }
 }

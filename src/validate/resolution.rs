@@ -203,6 +203,30 @@ fn convergence_of(dx: &[f64], values: &[Option<f64>]) -> Convergence {
     )
 }
 
+/// The runs of the study of `spec`: one per spacing in `dx` [m], each to `t_end` [s] without
+/// snapshots and with the user's `set` after, in `out/dx-<µm>um`. Every case is loaded (and so
+/// checked) before any runs.
+pub fn cases(
+    spec: &str,
+    dx: &[f64],
+    t_end: f64,
+    set: &[String],
+    out: &Path,
+) -> Result<Vec<(PathBuf, crate::case::Case)>, crate::case::CaseError> {
+    dx.iter()
+        .map(|&h| {
+            let mut s = vec![
+                format!("domain.dx={h}"),
+                format!("time.t_end={t_end}"),
+                "output.vtk_every=0".to_string(),
+            ];
+            s.extend(set.iter().cloned());
+            let case = crate::case::load(spec, &s)?.case;
+            Ok((out.join(format!("dx-{:.0}um", h * 1e6)), case))
+        })
+        .collect()
+}
+
 /// Reads the runs in `dirs` of case `name` (the paper's captions are those of `name`) and
 /// puts their numbers side by side.
 pub fn study(name: &str, dirs: &[PathBuf]) -> Result<Study, AnalysisError> {
@@ -262,6 +286,24 @@ pub fn study(name: &str, dirs: &[PathBuf]) -> Result<Study, AnalysisError> {
 }
 
 impl Study {
+    /// Writes `resolution.md` (the table with a heading that names `spec` and `t_end` [s])
+    /// and `resolution.json` into `out`; gives their paths.
+    pub fn write(&self, out: &Path, spec: &str, t_end: f64) -> Result<[PathBuf; 2], crate::Error> {
+        let md = out.join("resolution.md");
+        let text = format!(
+            "# Resolution study of {spec} to t = {t_end} s\n\nOrder, extrapolation and GCI from the \
+             three finest runs (Celik et al. 2008); drag and wall force averaged over {WINDOW} s \
+             about the time u_mean crosses each velocity.\n\n{}",
+            self.markdown()
+        );
+        crate::output::write_atomic(&md, text.as_bytes()).map_err(|e| crate::Error::io(&md, e))?;
+        let json = out.join("resolution.json");
+        let body = serde_json::to_string_pretty(self).expect("serialisable");
+        crate::output::write_atomic(&json, body.as_bytes())
+            .map_err(|e| crate::Error::io(&json, e))?;
+        Ok([md, json])
+    }
+
     /// The study as a Markdown table: one row per quantity that some run reached, one column
     /// per run, then the observed order, the extrapolated value, its GCI and the paper's
     /// value; the quantities no run reached are named below it.

@@ -1,0 +1,308 @@
+//! The commands' handlers (compiled into the binary only): each parses nothing, calls the
+//! library and prints what it returns, and gives the exit code (see `main.rs`).
+
+pub mod progress;
+pub mod validate;
+
+use crate::CasesAction;
+use anyhow::{bail, Context, Result};
+use fibersph::case::{self, LoadedCase};
+use fibersph::output::runinfo;
+use fibersph::pool::on_pool;
+use fibersph::run::{self, Progress, RunConfig};
+use fibersph::{bench, study, Error};
+use progress::Reporter;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Sets up the global thread pool with `threads` (default: all cores); the count.
+pub fn set_threads(threads: Option<usize>) -> Result<usize> {
+    if let Some(n) = threads {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("setting up the thread pool")?;
+    }
+    Ok(rayon::current_num_threads())
+}
+
+/// The case `spec` with the overrides `set`.
+pub fn load(spec: &str, set: &[String]) -> Result<LoadedCase> {
+    Ok(case::load(spec, set)?)
+}
+
+/// `fibersph run`: the case (default `demo`) into `out` (default runs/<case>-<UTC stamp>).
+pub fn run(
+    spec: Option<String>,
+    out: Option<PathBuf>,
+    set: Vec<String>,
+    threads: Option<usize>,
+) -> Result<i32> {
+    let spec = spec.unwrap_or_else(|| "demo".to_string());
+    let loaded = load(&spec, &set)?;
+    let threads = set_threads(threads)?;
+    let case = loaded.case;
+    let name = if case.name.is_empty() {
+        "case".to_string()
+    } else {
+        case.name.clone()
+    };
+    let out_dir = out.unwrap_or_else(|| {
+        let stamp = runinfo::now_utc().replace(['-', ':'], "");
+        PathBuf::from("runs").join(format!("{name}-{stamp}"))
+    });
+    tracing::info!(
+        "running {} with {} thread(s) into {}",
+        loaded.source_name,
+        threads,
+        out_dir.display()
+    );
+    let mut rep = Reporter::new();
+    let cfg = RunConfig {
+        out_dir: out_dir.clone(),
+        threads,
+        interrupt: Some(interrupt_flag()),
+    };
+    let result = on_pool(|| run::run(&case, &cfg, &mut |p| rep.update(p)));
+    rep.finish();
+    report(result, &out_dir)
+}
+
+/// The flag a first Ctrl-C or SIGTERM sets (the run then checkpoints and stops); a second one
+/// exits at once with code 130.
+pub fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let installed = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    if let Err(e) = installed {
+        tracing::warn!("cannot install the Ctrl-C handler: {e}");
+    }
+    flag
+}
+
+/// `fibersph resume`: the run in `dir` from its newest valid checkpoint.
+pub fn resume(dir: PathBuf, threads: Option<usize>) -> Result<i32> {
+    let threads = set_threads(threads)?;
+    let mut rep = Reporter::new();
+    let cfg = RunConfig {
+        out_dir: dir.clone(),
+        threads,
+        interrupt: Some(interrupt_flag()),
+    };
+    let result = on_pool(|| run::resume(&cfg, &mut |p| rep.update(p)));
+    rep.finish();
+    report(result, &dir)
+}
+
+/// Says how a run ended (the summary on stdout, or the interruption or divergence on
+/// stderr) and gives the exit code: 0, 130 interrupted, 3 diverged.
+pub fn report(result: Result<run::RunReport, Error>, out_dir: &Path) -> Result<i32> {
+    match result {
+        Ok(r) => {
+            tracing::info!(
+                "finished: {} steps in {:.1} s ({:.3e} particle updates/s)",
+                r.steps,
+                r.wall_s,
+                r.particle_updates_per_s
+            );
+            print!("{}", r.summary());
+            Ok(0)
+        }
+        Err(e @ Error::Interrupted { .. }) => {
+            eprintln!("{e}");
+            Ok(130)
+        }
+        Err(Error::Diverged(d)) => {
+            eprintln!("error: {d}");
+            eprintln!("{}", run::divergence_hint(out_dir, &d));
+            Ok(3)
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// `fibersph cases [show NAME]`.
+pub fn cases(action: Option<CasesAction>) -> Result<i32> {
+    match action {
+        None => {
+            for (name, desc, _) in case::BUILTIN {
+                println!("{name:<14} {desc}");
+            }
+        }
+        Some(CasesAction::Show { name }) => match case::builtin(&name) {
+            Some(text) => print!("{text}"),
+            None => bail!(case::CaseError::Unknown(name)),
+        },
+    }
+    Ok(0)
+}
+
+/// `fibersph check`: the case is valid, and its derived quantities.
+pub fn check(spec: String, set: Vec<String>) -> Result<i32> {
+    let loaded = load(&spec, &set)?;
+    println!("{}: valid", loaded.source_name);
+    print!("{}", loaded.case.check_text());
+    Ok(0)
+}
+
+/// `fibersph bench`: each thread count's median rate, as text or JSON.
+pub fn bench(
+    steps: u64,
+    threads: Vec<usize>,
+    repeat: usize,
+    set: Vec<String>,
+    case: Option<String>,
+    from: Option<PathBuf>,
+    json: bool,
+) -> Result<i32> {
+    let start = match (&case, &from) {
+        (_, Some(dir)) => bench::Start::from_run(dir).map_err(anyhow::Error::msg)?,
+        (None, None) => bench::Start::Rest(bench::reference_case(&set)?),
+        (Some(spec), None) => bench::Start::Rest(load(spec, &set)?.case),
+    };
+    let threads = if threads.is_empty() {
+        vec![1, 2]
+    } else {
+        threads
+    };
+    let results = bench::measure_all(&start, steps, &threads, repeat, &mut |m| {
+        if !json {
+            print!("{}", m.text());
+        }
+    })
+    .map_err(anyhow::Error::msg)?;
+    if json {
+        let all: Vec<_> = results.iter().map(|m| m.json()).collect();
+        println!("{}", serde_json::to_string_pretty(&all)?);
+    }
+    Ok(0)
+}
+
+/// The command line's [`study::Observer`]: what a study does with each case on stderr, a bar
+/// (or, side by side, labelled log lines) while it runs, the end of each run.
+struct Say;
+
+impl study::Observer for Say {
+    fn progress(&self, name: &str, alone: bool) -> Box<dyn FnMut(&Progress) + Send> {
+        let mut rep = if alone {
+            Reporter::new()
+        } else {
+            Reporter::labelled(name)
+        };
+        Box::new(move |p| rep.update(p))
+    }
+    fn starting(&self, name: &str, state: study::CaseState) {
+        eprintln!("{name}: {}", state.doing());
+    }
+    fn ended(&self, name: &str, outcome: &study::Outcome) {
+        if let study::Outcome::Ran(r) = outcome {
+            eprintln!(
+                "{name}: finished at t = {:.4} s, u_mean = {:.4} m/s ({:.0} s)",
+                r.t, r.last.u_mean, r.wall_s
+            );
+        }
+    }
+}
+
+/// Runs the study's `cases` (name, directory) [`study::run_cases`], `jobs` at a time, and
+/// gives the exit code to stop with, if any: the stopped case's (reported), or 130 when
+/// interrupted before a case started.
+pub fn run_study(
+    cases: &[(String, PathBuf)],
+    jobs: usize,
+    threads: usize,
+    interrupt: &Arc<AtomicBool>,
+    fresh: impl Fn(usize) -> Result<case::Case, Error> + Sync,
+) -> Result<Option<i32>> {
+    Ok(
+        match study::run_cases(cases, jobs, threads, interrupt, &Say, fresh)? {
+            study::Ended::Finished => None,
+            study::Ended::Stopped(name, e) => {
+                let dir = cases
+                    .iter()
+                    .find(|c| c.0 == name)
+                    .map_or(Path::new("."), |c| &c.1);
+                Some(report(Err(e), dir)?)
+            }
+            study::Ended::Interrupted => Some(130),
+        },
+    )
+}
+
+/// `fibersph paper`: the four cases (kept, resumed or run; `jobs` at a time), then the
+/// figures and the comparison table.
+pub fn paper(
+    quick: bool,
+    out: Option<PathBuf>,
+    t_end: Option<f64>,
+    figures_only: bool,
+    extra: Vec<String>,
+    jobs: usize,
+    threads: Option<usize>,
+) -> Result<i32> {
+    use fibersph::paper;
+    if jobs == 0 {
+        bail!("--jobs must be at least 1");
+    }
+    let out = out
+        .unwrap_or_else(|| PathBuf::from("runs").join(if quick { "paper-quick" } else { "paper" }));
+    let threads = set_threads(threads)?;
+    let mut set = paper::overrides(quick, t_end);
+    set.extend(extra);
+    if !figures_only {
+        let interrupt = interrupt_flag();
+        let cases: Vec<(String, PathBuf)> = paper::CASES
+            .iter()
+            .map(|n| (n.to_string(), out.join(n)))
+            .collect();
+        let jobs = jobs.min(cases.len());
+        if jobs > 1 {
+            eprintln!(
+                "{jobs} cases at a time, {} thread(s) each",
+                (threads / jobs).max(1)
+            );
+        }
+        let fresh = |i: usize| Ok(case::load(paper::CASES[i], &set)?.case);
+        // Interrupted or diverged: said so; stop (a rerun resumes).
+        if let Some(code) = run_study(&cases, jobs, threads, &interrupt, fresh)? {
+            return Ok(code);
+        }
+    }
+    let files = paper::figures_and_table(&out, quick)?;
+    println!("paper study in {}:", out.display());
+    for f in files {
+        println!("  {}", f.display());
+    }
+    Ok(0)
+}
+
+/// `fibersph analyze`: the post-processing of a run directory.
+pub fn analyze(
+    dir: &Path,
+    smoothing_length: f64,
+    u_min: f64,
+    u_break: Option<f64>,
+    thickness: Option<f64>,
+) -> Result<i32> {
+    if !(smoothing_length > 0.0 && smoothing_length.is_finite()) {
+        anyhow::bail!("--smoothing-length must be a positive time in s, got {smoothing_length}");
+    }
+    let opt = fibersph::analysis::Options {
+        smoothing_length,
+        u_min,
+        u_break,
+        thickness,
+        ..Default::default()
+    };
+    let r = fibersph::analysis::analyze(dir, &opt)?;
+    print!("{}", r.text(dir));
+    Ok(0)
+}
