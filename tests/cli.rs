@@ -710,6 +710,31 @@ fn validate_added_mass_runs_compares_and_refuses_a_flexible_fiber() {
             .unwrap();
     let rel = json["rel_error"].as_f64().unwrap();
     assert!(rel > 0.1 && json["passed"] == false, "{json}");
+    // The particles' extent: 9 particles at 1 mm for the 8 mm plate (one at each end), each
+    // carrying 1 mm: 9 mm, and the reference of that plate lies above the one of 8 mm.
+    let f = |k: &str| json[k].as_f64().unwrap();
+    assert!((f("particle_extent") - 0.009).abs() < 1e-12, "{json}");
+    assert!(f("drag_reference_extent") > f("drag_reference"), "{json}");
+    let ext = f("drag_sph") / f("drag_reference_extent") - 1.0;
+    assert!((f("rel_error_extent") - ext).abs() < 1e-12, "{json}");
+    // The parts tile the window, and their drags average to the window's (equal row counts).
+    let parts = json["parts"].as_array().unwrap();
+    assert_eq!(parts.len(), 4, "{json}");
+    let (w0, w1) = (
+        json["window"][0].as_f64().unwrap(),
+        json["window"][1].as_f64().unwrap(),
+    );
+    assert_eq!(parts[0]["t0"].as_f64().unwrap(), w0);
+    assert_eq!(parts[3]["t1"].as_f64().unwrap(), w1);
+    for k in 1..4 {
+        assert_eq!(parts[k]["t0"], parts[k - 1]["t1"]);
+    }
+    let mean = parts
+        .iter()
+        .map(|p| p["drag_sph"].as_f64().unwrap())
+        .sum::<f64>()
+        / 4.0;
+    assert!((mean / f("drag_sph") - 1.0).abs() < 1e-9, "{mean} {json}");
     let wide = bin()
         .args(["validate", "added-mass", "--tolerance", "2", "--from"])
         .arg(&dir)

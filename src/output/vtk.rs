@@ -264,11 +264,13 @@ fn subset_vtp(p: &Particles, idx: Vec<usize>, extra: &[(&str, &[f64])]) -> Strin
 
 /// The `.vtp` text of all fibers as polylines, in chain order (positions wrapped into the
 /// period, so a fiber across the seam shows as one line reaching past it), with velocity,
-/// force (tension + bending + external), the fluid's force F^D and the fiber and particle index.
+/// force (tension + bending + external), the fluid's force F^D, the particle's density and
+/// pressure (Eqs. 9 and 11: they enter the fluid's Eq. 12 as a fluid particle's do) and the
+/// fiber and particle index.
 pub fn fibers_vtp(fibers: &crate::fiber::chains::Fibers, p: &Particles) -> String {
     let mut xy = Vec::new();
     let (mut vel, mut force, mut fib, mut index) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut fluid = Vec::new();
+    let (mut fluid, mut rho, mut pressure) = (Vec::new(), Vec::new(), Vec::new());
     let mut lens = Vec::new();
     for (c, ch) in fibers.chains.iter().enumerate() {
         let (x, y) = fibers.positions(c, p);
@@ -279,6 +281,8 @@ pub fn fibers_vtp(fibers: &crate::fiber::chains::Fibers, p: &Particles) -> Strin
             vel.extend([p.vx[i], p.vy[i], 0.0]);
             force.extend([ch.force[k][0], ch.force[k][1], 0.0]);
             fluid.extend([ch.fluid[k][0], ch.fluid[k][1], 0.0]);
+            rho.push(p.rho[i]);
+            pressure.push(p.p[i]);
             fib.push(c as u32);
             index.push(k as u32);
         }
@@ -298,6 +302,16 @@ pub fn fibers_vtp(fibers: &crate::fiber::chains::Fibers, p: &Particles) -> Strin
             name: "fluid_force",
             comps: 3,
             data: fluid,
+        },
+        Array::F64 {
+            name: "density",
+            comps: 1,
+            data: rho,
+        },
+        Array::F64 {
+            name: "pressure",
+            comps: 1,
+            data: pressure,
         },
         Array::U32 {
             name: "fiber",
