@@ -115,6 +115,20 @@ pub enum Constraint {
     Rigid,
 }
 
+/// Where a fiber's row of particles ends (docs/method.md §2.9). Each particle carries one
+/// spacing ds of the fiber: the fluid sees the row as a plate N ds long.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Ends {
+    /// A particle at each end of L, N = L/dx + 1 (the paper's): the row covers L + ds, half a
+    /// spacing past each end.
+    #[default]
+    AtEnds,
+    /// Each particle at the middle of its L/N of the fiber, N = L/dx: the row covers L; the
+    /// end particles sit ds/2 inside the ends.
+    Inset,
+}
+
 /// Tension stiffness: a number [N per m of depth] or "auto".
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -128,10 +142,10 @@ pub enum Stiffness {
 #[serde(deny_unknown_fields)]
 pub struct FiberCase {
     /// Length L [m] (first to last particle, or clamp point to last particle for
-    /// `clamped-start`). > 0.
+    /// `clamped-start`; with `ends = "inset"` the length the row covers). > 0.
     pub length: f64,
-    /// Number of particles [-]. Default: L/dx + 1 (L/dx + 1.5 for `clamped-start`, rounded),
-    /// so that the spacing is dx. Range [3, 100000].
+    /// Number of particles [-]. Default: L/dx + 1 (L/dx + 1.5 for `clamped-start`, L/dx for
+    /// `ends = "inset"`, rounded), so that the spacing is dx. Range [3, 100000].
     #[serde(default)]
     pub count: Option<u32>,
     /// Position of the fiber's midpoint [m] (for `clamped-start`: of the clamp point).
@@ -158,6 +172,11 @@ pub struct FiberCase {
     /// How the fiber is held. Default "midpoint".
     #[serde(default = "d_constraint")]
     pub constraint: Constraint,
+    /// Where the row of particles ends: "at-ends" (default, the paper's: a particle at each
+    /// end, the row covers L + ds) or "inset" (each particle in the middle of its L/N, the
+    /// row covers L; not with `clamped-start`).
+    #[serde(default)]
+    pub ends: Ends,
     /// Velocity damping rate [1/s], only to reach a static equilibrium. Default 0. ≥ 0.
     #[serde(default)]
     pub damping: f64,
@@ -190,9 +209,10 @@ impl FiberCase {
     pub fn particle_count(&self, dx: f64) -> usize {
         match self.count {
             Some(n) => n as usize,
-            None => match self.constraint {
-                Constraint::ClampedStart => ((self.length / dx + 1.5).round() as usize).max(3),
-                _ => ((self.length / dx + 1.0).round() as usize).max(3),
+            None => match (self.constraint, self.ends) {
+                (Constraint::ClampedStart, _) => ((self.length / dx + 1.5).round() as usize).max(3),
+                (_, Ends::Inset) => ((self.length / dx).round() as usize).max(3),
+                (_, Ends::AtEnds) => ((self.length / dx + 1.0).round() as usize).max(3),
             },
         }
     }
@@ -208,6 +228,18 @@ impl FiberCase {
             Constraint::ClampedStart => {
                 let ds = self.length / (n as f64 - 1.5);
                 (ds, -0.5 * ds, 0.0, self.length)
+            }
+            // Particle k at s = (k + ½) ds − L/2; the deflection from the held midpoint or
+            // from the first particle.
+            _ if self.ends == Ends::Inset => {
+                let ds = self.length / n as f64;
+                let half = 0.5 * self.length;
+                let (origin, free) = if self.constraint == Constraint::Midpoint {
+                    (0.0, half - 0.5 * ds)
+                } else {
+                    (-half + 0.5 * ds, self.length - ds)
+                };
+                (ds, -half + 0.5 * ds, origin, free)
             }
             _ => {
                 let ds = self.length / (n as f64 - 1.0);
@@ -1189,6 +1221,13 @@ impl Case {
                 c.positive(&key("mass"), m)?;
             }
             c.within(&key("damping"), fc.damping, 0.0, f64::MAX, false)?;
+            if fc.ends == Ends::Inset && fc.constraint == Constraint::ClampedStart {
+                return Err(c.fail(
+                    &key("ends"),
+                    "\"inset\"",
+                    "\"at-ends\" with constraint = \"clamped-start\" (its clamp point sets the layout)",
+                ));
+            }
             let n = fc.particle_count(d.dx);
             if n > 100_000 {
                 return Err(c.fail(
@@ -1762,6 +1801,37 @@ mod tests {
         assert!((l.positions[0].0 + l.positions[1].0 - 2.0 * 0.05).abs() < 1e-15);
         assert!((l.positions[41].0 - 0.0905).abs() < 1e-12);
         assert!((l.spacing - 1e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn an_inset_row_covers_the_length_and_is_refused_with_a_clamp() {
+        let base = builtin("vibration").unwrap();
+        let set = |more: &[&str]| -> Vec<String> {
+            ["fiber.0.length=0.033", "fiber.0.ends=inset"]
+                .iter()
+                .chain(more)
+                .map(|s| s.to_string())
+                .collect()
+        };
+        // 33 particles at 1 mm, the first and last half a spacing inside the ends: N ds = L.
+        let c = parse(base, "v", &set(&[])).unwrap();
+        let (f, dx) = (&c.fiber[0], c.domain.dx);
+        let l = f.layout(dx);
+        assert_eq!(l.positions.len(), 33);
+        assert!((l.spacing - 1e-3).abs() < 1e-15);
+        assert!((l.positions.len() as f64 * l.spacing - 0.033).abs() < 1e-15);
+        let y = |k: usize| l.positions[k].1 - f.center[1];
+        assert!((y(0) + 0.016).abs() < 1e-15 && (y(32) - 0.016).abs() < 1e-15);
+        // The centre particle (16) held; the free length from it to the last particle.
+        assert_eq!((0..33).filter(|&k| l.held[k]).collect::<Vec<_>>(), vec![16]);
+        assert!((l.free_length - 0.016).abs() < 1e-15);
+        // The paper's layout of the same fiber: 34 particles covering 34 mm.
+        let at_ends = parse(base, "v", &["fiber.0.length=0.033".into()]).unwrap();
+        let l = at_ends.fiber[0].layout(dx);
+        assert!((l.positions.len() as f64 * l.spacing - 0.034).abs() < 1e-15);
+        // A clamped start sets its own layout: refused, naming the key.
+        let e = parse(base, "v", &set(&["fiber.0.constraint=clamped-start"])).unwrap_err();
+        assert_eq!(e.key(), Some("fiber[0].ends"), "{e}");
     }
 
     #[test]

@@ -232,39 +232,77 @@ fn pair_loops_do_not_depend_on_the_instruction_set() {
 /// falls through the reference and on, so the error does not shrink).
 #[test]
 fn the_early_drag_of_a_plate_converges_towards_its_added_mass() {
-    use fibersph::validate::added_mass::{compare, unsuitable, WINDOW};
     let mut errors = Vec::new();
     for dx in ["1e-3", "5e-4"] {
-        let case = builtin(
-            "paper-flex-3.3",
-            &[
-                "domain.length=0.04",
-                "domain.height=0.02",
-                &format!("domain.dx={dx}"),
-                "fiber.0.length=0.008",
-                "fiber.0.center=[0.02, 0.01]",
-                "fiber.0.constraint=rigid",
-                "porous.enabled=false",
-                "time.t_end=0.0105",
-                "output.sample_every=2e-4",
-                "output.vtk_every=0",
-            ],
-        );
-        assert_eq!(unsuitable(&case), None);
-        let dir =
-            std::env::temp_dir().join(format!("fibersph-added-mass-{dx}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        run::run(&case, &RunConfig::new(dir.clone(), 2), &mut |_| {}).unwrap();
-        let rep = compare(&dir, WINDOW, 0.1).unwrap();
+        let rep = small_plate(dx, &[]);
         let table = fibersph::validate::added_mass::table(&rep);
         assert!(rep.rel_error > 0.0, "{table}");
         errors.push((rep.rel_error, table));
-        std::fs::remove_dir_all(&dir).unwrap();
     }
     let ((coarse, t1), (fine, t2)) = (&errors[0], &errors[1]);
     assert!(
         fine.abs() / coarse.abs() < 0.8,
         "the error does not fall with dx: {coarse:+.3} at 1 mm, {fine:+.3} at 0.5 mm\n{t1}{t2}"
+    );
+}
+
+/// The rigid plate of [`the_early_drag_of_a_plate_converges_towards_its_added_mass`] at
+/// spacing `dx` with further overrides `extra`, run to 10.5 ms and compared with its added
+/// mass over 2–10 ms.
+fn small_plate(dx: &str, extra: &[&str]) -> fibersph::validate::added_mass::AddedMassReport {
+    use fibersph::validate::added_mass::{compare, unsuitable, WINDOW};
+    let mut set = vec![
+        "domain.length=0.04".to_string(),
+        "domain.height=0.02".into(),
+        format!("domain.dx={dx}"),
+        "fiber.0.length=0.008".into(),
+        "fiber.0.center=[0.02, 0.01]".into(),
+        "fiber.0.constraint=rigid".into(),
+        "porous.enabled=false".into(),
+        "time.t_end=0.0105".into(),
+        "output.sample_every=2e-4".into(),
+        "output.vtk_every=0".into(),
+    ];
+    set.extend(extra.iter().map(|s| s.to_string()));
+    let refs: Vec<&str> = set.iter().map(String::as_str).collect();
+    let case = builtin("paper-flex-3.3", &refs);
+    assert_eq!(unsuitable(&case), None);
+    // One directory per call: the tests of this file run side by side in one process.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    let dir =
+        std::env::temp_dir().join(format!("fibersph-added-mass-{}-{call}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    run::run(&case, &RunConfig::new(dir.clone(), 2), &mut |_| {}).unwrap();
+    let rep = compare(&dir, WINDOW, 0.1).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    rep
+}
+
+/// `fiber.0.ends = "inset"` (N = L/dx particles, each in the middle of its L/N) makes the row
+/// cover L instead of the paper's L + ds, and so removes the extent's share of the early
+/// drag: in the small channel at dx = 1 mm the error against ρ J(L) dU/dt falls from +79 %
+/// (9 particles, 9 mm) to +40 % (8 particles), which is what the paper's row makes against
+/// the added mass of its own 9 mm (+38.5 %). Asserted: at least 0.2 lower, and within 0.05 of
+/// the paper row's error against its extent (reached 0.39 and 0.018); a layout that moved the
+/// row without changing its extent would fail the first.
+#[test]
+fn an_inset_row_removes_the_extent_part_of_the_early_drag() {
+    let at_ends = small_plate("1e-3", &[]);
+    let inset = small_plate("1e-3", &["fiber.0.ends=inset"]);
+    assert!((inset.particle_extent - 0.008).abs() < 1e-12);
+    let t = fibersph::validate::added_mass::table;
+    assert!(
+        inset.rel_error < at_ends.rel_error - 0.2,
+        "{}{}",
+        t(&at_ends),
+        t(&inset)
+    );
+    assert!(
+        (inset.rel_error - at_ends.rel_error_extent).abs() < 0.05,
+        "{}{}",
+        t(&at_ends),
+        t(&inset)
     );
 }
 
