@@ -1,5 +1,7 @@
 //! The command line and the contract of the README ("Commands", "Output directory").
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -13,9 +15,7 @@ fn arguments(base: &[&str], extra: &[&str]) -> Vec<String> {
 }
 
 fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fibersph-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::tmpdir("cli", tag)
 }
 
 #[test]

@@ -1,12 +1,11 @@
 //! The fluid–fiber coupling (docs/method.md §2.3 Proposal A) in the paper's channel.
 
-use fibersph::case::{self, Case};
+mod common;
+
+use fibersph::case::Case;
 use fibersph::run::{self, RunConfig};
 
-fn builtin(name: &str, set: &[&str]) -> Case {
-    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    case::parse(case::builtin(name).unwrap(), name, &set).unwrap()
-}
+use common::builtin;
 
 /// The rigid 2.0 cm fiber at dx = 2 mm in a 0.2 m channel: the x-momentum balance of the
 /// fluid (`momentum_residual`: the driving force less the change of momentum, the drag and the

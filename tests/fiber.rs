@@ -1,5 +1,7 @@
 //! EBG fibers against beam theory without fluid (docs/method.md §3(d)).
 
+mod common;
+
 use fibersph::fiber::relax::Relaxation;
 use fibersph::fiber::Elasticity;
 use fibersph::validate::elastica;
@@ -119,14 +121,11 @@ fn uniform_load_tip_deflection() {
 
 // ---- The same physics through the engine: built-in cases, case files, summary.json ----
 
-use fibersph::case::{self, Case};
+use fibersph::case::Case;
 use fibersph::run::{self, RunConfig};
 use fibersph::sim::Simulation;
 
-fn builtin(name: &str, set: &[&str]) -> Case {
-    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    case::parse(case::builtin(name).unwrap(), name, &set).unwrap()
-}
+use common::builtin;
 
 fn run_summary(case: &Case, tag: &str) -> serde_json::Value {
     let dir = std::env::temp_dir().join(format!("fibersph-fiber-{tag}-{}", std::process::id()));

@@ -1,21 +1,17 @@
 //! Fast versions of the physics validations (the long ones are `fibersph validate …` and
 //! `fibersph run …` commands, see the README).
 
-use fibersph::case::{self, Case};
+mod common;
+
 use fibersph::particles::{Kind, Particles};
 use fibersph::run::{self, RunConfig};
 use fibersph::sim::Simulation;
 use fibersph::validate;
 
-fn builtin(name: &str, set: &[&str]) -> Case {
-    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    case::parse(case::builtin(name).unwrap(), name, &set).unwrap()
-}
+use common::builtin;
 
 fn tmpdir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("fibersph-test-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::tmpdir("test", tag)
 }
 
 /// Morris et al. (1997) Poiseuille flow: the binned profile matches the series solution at

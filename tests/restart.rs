@@ -1,20 +1,17 @@
 //! Long runs that survive: checkpoint, interrupt, resume — bit-identical to a straight run.
 
-use fibersph::case::{self, Case};
+mod common;
+
+use fibersph::case::Case;
 use fibersph::run::{self, RunConfig};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-fn builtin(name: &str, set: &[&str]) -> Case {
-    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    case::parse(case::builtin(name).unwrap(), name, &set).unwrap()
-}
+use common::builtin;
 
 fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fibersph-restart-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::tmpdir("restart", tag)
 }
 
 fn read(dir: &Path, f: &str) -> Vec<u8> {
