@@ -229,3 +229,69 @@ impl Median {
         })
     }
 }
+
+/// The wall time of the paper's four cases (`fibersph paper`, one after another) at a
+/// measured rate: each case's fluid particles times its estimated steps.
+#[derive(Debug, Clone)]
+pub struct Projection {
+    /// Each case: name, fluid particles, estimated steps ([`crate::case::Derived::steps_estimate`]:
+    /// dt along the freely accelerating flow, so an upper bound; a drag slows the flow).
+    pub cases: Vec<(String, usize, u64)>,
+    /// Σ particles × steps [-].
+    pub updates: f64,
+    /// The rate it is projected with [fluid particle updates/s] and the wall time [s].
+    pub rate: f64,
+    pub seconds: f64,
+}
+
+/// [`Projection`] of the paper's cases at `rate` [updates/s].
+pub fn paper_projection(rate: f64) -> Result<Projection, CaseError> {
+    let cases = crate::paper::CASES
+        .iter()
+        .map(|name| {
+            let d = case::load(name, &[])?.case.derived();
+            Ok((name.to_string(), d.n_fluid, d.steps_estimate))
+        })
+        .collect::<Result<Vec<_>, CaseError>>()?;
+    let updates = cases.iter().map(|c| c.1 as f64 * c.2 as f64).sum::<f64>();
+    Ok(Projection {
+        cases,
+        updates,
+        rate,
+        seconds: updates / rate,
+    })
+}
+
+impl Projection {
+    /// One line: the cases' steps, the updates, the wall time at the rate.
+    pub fn text(&self) -> String {
+        let steps: Vec<String> = self
+            .cases
+            .iter()
+            .map(|c| format!("{} {:.2e}", c.0, c.2 as f64))
+            .collect();
+        format!(
+            "projected: the paper's four cases at dx = 1 mm (steps at most: {}) = {:.2e} particle \
+             updates, {:.1} h at {:.3e} updates/s\n",
+            steps.join(", "),
+            self.updates,
+            self.seconds / 3600.0,
+            self.rate
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_projection_is_the_updates_over_the_rate() {
+        let p = super::paper_projection(2e7).unwrap();
+        assert_eq!(p.cases.len(), 4);
+        let sum: f64 = p.cases.iter().map(|c| c.1 as f64 * c.2 as f64).sum();
+        assert_eq!(p.updates, sum);
+        assert!((p.seconds - sum / 2e7).abs() < 1e-9 * p.seconds);
+        // 36,000 fluid particles each; millions of steps to t = 4 s.
+        assert!(p.cases.iter().all(|c| c.1 == 36_000 && c.2 > 1_000_000));
+        assert!(p.text().contains("paper-flex-8.0"));
+    }
+}

@@ -671,6 +671,23 @@ fn bench_measures_each_thread_count_and_from_a_run() {
     assert_eq!(from.len(), 1);
     assert_eq!(from[0]["particles"], 1000);
     assert_eq!(from[0]["steps"], 10);
+    // As text, with the paper study's wall time projected at the rate measured.
+    let text = bin()
+        .args(["bench", "--steps", "10", "--threads", "1", "--from"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&text.stdout);
+    let rate = text
+        .split("updates_per_s=")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        text.contains("projected: the paper's four cases")
+            && text.contains(&format!("at {rate} updates/s")),
+        "{text}"
+    );
     let missing = bin()
         .args(["bench", "--steps", "10", "--from"])
         .arg(dir.join("nothing-here"))

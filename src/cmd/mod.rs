@@ -182,6 +182,14 @@ pub fn bench(
     if json {
         let all: Vec<_> = results.iter().map(|m| m.json()).collect();
         println!("{}", serde_json::to_string_pretty(&all)?);
+    } else if let Some(best) = results
+        .iter()
+        .max_by(|a, b| a.median.updates_per_s.total_cmp(&b.median.updates_per_s))
+    {
+        print!(
+            "{}",
+            bench::paper_projection(best.median.updates_per_s)?.text()
+        );
     }
     Ok(0)
 }
