@@ -815,6 +815,17 @@ fn first_fiber_at(table: &Table, want: f64) -> Result<Option<Shape>, AnalysisErr
     }))
 }
 
+/// The index of the value of `t` (increasing, a series' time column) nearest `target`, if it
+/// lies within `tolerance` of it (a binary search: the rows either side).
+pub fn row_near(t: &[f64], target: f64, tolerance: f64) -> Option<usize> {
+    let i = t.partition_point(|&s| s < target);
+    let best = [i.checked_sub(1), (i < t.len()).then_some(i)]
+        .into_iter()
+        .flatten()
+        .min_by(|&a, &b| (t[a] - target).abs().total_cmp(&(t[b] - target).abs()))?;
+    ((t[best] - target).abs() <= tolerance).then_some(best)
+}
+
 /// The index in 0..n whose `value` is nearest to `want` (the first of equals); None if n = 0.
 pub fn nearest(n: usize, value: impl Fn(usize) -> f64, want: f64) -> Option<usize> {
     (0..n).min_by(|&a, &b| (value(a) - want).abs().total_cmp(&(value(b) - want).abs()))
@@ -847,4 +858,18 @@ fn write_summary(dir: &Path, report: &Report) -> Result<(), AnalysisError> {
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(obj)).expect("json");
     crate::output::write_atomic(&path, text.as_bytes())
         .map_err(|e| AnalysisError::Write(format!("{}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn row_near_finds_the_nearest_row_within_the_tolerance() {
+        let t = [0.0, 0.1, 0.2, 0.3];
+        assert_eq!(super::row_near(&t, 0.14, 0.05), Some(1));
+        assert_eq!(super::row_near(&t, 0.16, 0.05), Some(2));
+        assert_eq!(super::row_near(&t, 0.35, 0.05), Some(3));
+        assert_eq!(super::row_near(&t, 0.36, 0.05), None);
+        assert_eq!(super::row_near(&t, -1.0, f64::INFINITY), Some(0));
+        assert_eq!(super::row_near(&[], 0.0, 1.0), None);
+    }
 }

@@ -221,7 +221,7 @@ pub fn compare(
     // The rows nearest the window's ends (within half a row spacing); rows are means over
     // (t[i−1], t[i]], so the window's drag is the mean of rows ia+1 ..= ib.
     let near = |target: f64| {
-        let i = crate::analysis::nearest(t.len(), |k| t[k], target)?;
+        let i = crate::analysis::row_near(t, target, f64::INFINITY)?;
         let spacing = if i > 0 {
             t[i] - t[i - 1]
         } else {

@@ -522,12 +522,7 @@ pub fn table(r: &ChannelReport) -> String {
 
 /// The index of the value of `t` (increasing) nearest `target`, if within 1 ms of it.
 fn nearest(t: &[f64], target: f64) -> Option<usize> {
-    let i = t.partition_point(|&s| s < target);
-    let best = [i.checked_sub(1), (i < t.len()).then_some(i)]
-        .into_iter()
-        .flatten()
-        .min_by(|&a, &b| (t[a] - target).abs().total_cmp(&(t[b] - target).abs()))?;
-    ((t[best] - target).abs() <= 1e-3 + 1e-9).then_some(best)
+    crate::analysis::row_near(t, target, 1e-3 + 1e-9)
 }
 
 #[cfg(test)]
