@@ -154,8 +154,9 @@ pub trait Observer: Sync {
 pub enum Ended {
     /// Every case finished (now or earlier).
     Finished,
-    /// A case was interrupted or diverged (the first such, by index): its name and the error.
-    Stopped(String, Error),
+    /// A case was interrupted or diverged (the first such, by index): its index in the
+    /// study's cases and the error.
+    Stopped(usize, Error),
     /// Interrupted before some case started.
     Interrupted,
 }
@@ -186,9 +187,9 @@ pub fn run_cases(
     };
     let jobs = jobs.clamp(1, cases.len().max(1));
     if jobs == 1 {
-        for (i, (name, _)) in cases.iter().enumerate() {
+        for i in 0..cases.len() {
             if let Outcome::Stopped(e) = one(i, threads, true)? {
-                return Ok(Ended::Stopped(name.clone(), e));
+                return Ok(Ended::Stopped(i, e));
             }
         }
         return Ok(Ended::Finished);
@@ -202,7 +203,7 @@ pub fn run_cases(
             None => not_started = true,
             Some(o) => {
                 if let Outcome::Stopped(e) = o? {
-                    return Ok(Ended::Stopped(cases[i].0.clone(), e));
+                    return Ok(Ended::Stopped(i, e));
                 }
             }
         }
@@ -387,7 +388,7 @@ mod tests {
         let stop = Stop(Record::default(), &flag);
         let ended = run_cases(&more, 1, 1, &flag, &stop, |_| Ok(small("time.t_end=0.002")));
         assert!(
-            matches!(ended, Ok(Ended::Stopped(ref n, Error::Interrupted { .. })) if n == "d"),
+            matches!(ended, Ok(Ended::Stopped(0, Error::Interrupted { .. }))),
             "{ended:?}"
         );
         assert_eq!(*stop.0 .0.lock().unwrap(), ["d Fresh", "d stopped"]);

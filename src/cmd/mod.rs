@@ -233,13 +233,7 @@ pub fn run_study(
     Ok(
         match study::run_cases(cases, jobs, threads, interrupt, &Say, fresh)? {
             study::Ended::Finished => None,
-            study::Ended::Stopped(name, e) => {
-                let dir = cases
-                    .iter()
-                    .find(|c| c.0 == name)
-                    .map_or(Path::new("."), |c| &c.1);
-                Some(report(Err(e), dir)?)
-            }
+            study::Ended::Stopped(i, e) => Some(report(Err(e), &cases[i].1)?),
             study::Ended::Interrupted => Some(130),
         },
     )
