@@ -159,8 +159,8 @@ fn cmd_validate_channel(
     write_report(&dir.join("channel.json"), &rep, rep.passed)
 }
 
-/// Runs `case` into `out` for the validation `name` ([`study_case`]: a finished run of the
-/// same case is kept, an interrupted one resumed), stopping when `interrupt` is set.
+/// Runs `case` into `out` for the validation `name` ([`super::run_study`]: a finished run of
+/// the same case is kept, an interrupted one resumed), stopping when `interrupt` is set.
 /// `Some(code)` when the caller must stop with that exit code: `out` holds another case, or
 /// the run was interrupted or diverged.
 fn run_validation_case(
@@ -228,7 +228,7 @@ fn cmd_validate_added_mass(
 fn cmd_validate_compare(reference: &Path, runs: &[PathBuf], window: f64) -> Result<i32> {
     use fibersph::analysis::Table;
     use fibersph::validate::timestep::{
-        compare, differences_header, differences_lines, largest, marks, worst,
+        compare_all, differences_header, differences_lines, largest, marks,
     };
     if !(window > 0.0 && window.is_finite()) {
         anyhow::bail!("--window must be a positive time in s, got {window}");
@@ -248,23 +248,19 @@ fn cmd_validate_compare(reference: &Path, runs: &[PathBuf], window: f64) -> Resu
         reference.display(),
         fiber.length
     );
+    let others = runs
+        .iter()
+        .map(|run| {
+            let name = run
+                .file_name()
+                .map_or_else(|| run.display().to_string(), |n| n.to_string_lossy().into());
+            Ok((name, Table::read(&run.join("series.csv"))?))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let (differences, summary) =
+        compare_all(&reference_table, &others, &marks, window, fiber.length)?;
     print!("{}", differences_header());
-    let mut summary = Vec::new();
-    for run in runs {
-        let name = run
-            .file_name()
-            .map_or_else(|| run.display().to_string(), |n| n.to_string_lossy().into());
-        let d = compare(
-            &name,
-            &reference_table,
-            &Table::read(&run.join("series.csv"))?,
-            &marks,
-            window,
-            fiber.length,
-        )?;
-        print!("{}", differences_lines(&d));
-        summary.push((name, worst(&d)));
-    }
+    print!("{}", differences_lines(&differences));
     print!(
         "{}",
         largest(&reference.display().to_string(), window, &summary)

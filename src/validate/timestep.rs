@@ -74,7 +74,7 @@ pub struct Study {
     pub within_tolerance: bool,
     /// Each variant's largest |du|, |ddrag| and end shift ([`worst`]).
     #[serde(skip)]
-    pub worst: Vec<(String, (f64, f64, f64))>,
+    pub worst: Vec<Worst>,
 }
 
 /// Compares the finished runs `out/<variant>` of [`VARIANTS`] with `out/auto` at every
@@ -90,21 +90,12 @@ pub fn study(
 ) -> Result<Study, AnalysisError> {
     let table = |name: &str| Table::read(&out.join(name).join("series.csv"));
     let reference = table(VARIANTS[0])?;
+    let others = VARIANTS[1..]
+        .iter()
+        .map(|name| Ok((name.to_string(), table(name)?)))
+        .collect::<Result<Vec<_>, AnalysisError>>()?;
     let marks = marks(window, t_end, 1e-9);
-    let mut differences = Vec::new();
-    let mut worst_of = Vec::new();
-    for name in &VARIANTS[1..] {
-        let d = compare(
-            name,
-            &reference,
-            &table(name)?,
-            &marks,
-            window,
-            fiber_length,
-        )?;
-        worst_of.push((name.to_string(), worst(&d)));
-        differences.extend(d);
-    }
+    let (differences, worst_of) = compare_all(&reference, &others, &marks, window, fiber_length)?;
     let fixed = worst_of.iter().find(|s| s.0 == "dt-fixed").map(|s| s.1);
     Ok(Study {
         case: spec.to_string(),
@@ -168,7 +159,7 @@ pub fn differences_lines(d: &[Difference]) -> String {
 }
 
 /// The largest differences of each variant from the reference `what`.
-pub fn largest(what: &str, window: f64, worst: &[(String, (f64, f64, f64))]) -> String {
+pub fn largest(what: &str, window: f64, worst: &[Worst]) -> String {
     let mut s =
         format!("largest differences from {what} (u_mean, drag over {window} s, fiber end / L):\n");
     for (name, (du, dd, de)) in worst {
@@ -299,6 +290,28 @@ pub fn compare(
         });
     }
     Ok(out)
+}
+
+/// A variant's name and its largest differences ([`worst`]).
+pub type Worst = (String, (f64, f64, f64));
+
+/// [`compare`] for each `(name, table)` of `others`: every difference, variant after variant,
+/// and each variant's [`worst`].
+pub fn compare_all(
+    reference: &Table,
+    others: &[(String, Table)],
+    marks: &[f64],
+    window: f64,
+    fiber_length: f64,
+) -> Result<(Vec<Difference>, Vec<Worst>), AnalysisError> {
+    let mut differences = Vec::new();
+    let mut worst_of = Vec::new();
+    for (name, table) in others {
+        let d = compare(name, reference, table, marks, window, fiber_length)?;
+        worst_of.push((name.clone(), worst(&d)));
+        differences.extend(d);
+    }
+    Ok((differences, worst_of))
 }
 
 /// The largest |du| and |ddrag| [-] and end shift over a variant's differences.
