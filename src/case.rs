@@ -375,6 +375,13 @@ pub struct Fluid {
     /// in the paper's channel at the default cfl); ρ0 c² is Adami et al.'s value.
     #[serde(default)]
     pub background_pressure: f64,
+    /// Width of the band next to each wall where the shifting (`shifting`,
+    /// `background_pressure`) acts [m]: full within this distance of a wall, falling
+    /// linearly to zero over the next 2h, nothing beyond; 0 = everywhere. Default 0. Range
+    /// [0, height/2]. A band keeps the shift in the sheared layers at the walls and out of a
+    /// fiber's neighbourhood (docs/fluid-fidelity.md).
+    #[serde(default)]
+    pub shifting_band: f64,
     /// Uniform offset P0 added to the pressure of Eq. (11) [Pa], P = c²(ρ − ρ0) + P0: it
     /// enters the momentum equation (unlike `background_pressure`). A uniform pressure moves
     /// nothing in the continuum; in SPH it does, both ways: the one-step drag of a disordered
@@ -396,9 +403,16 @@ pub struct Fluid {
 #[serde(deny_unknown_fields)]
 pub struct Walls {
     /// Wall treatment: "mirror" (mirror-image particles, default) or "particles" (fixed wall
-    /// particles with the Adami et al. 2012 boundary condition).
+    /// particles with the Adami et al. 2012 boundary condition). "particles" is refused for a
+    /// fluid driven along the walls (`body_force.g_x` not zero) unless
+    /// `walls.allow_sliding = true`: a fluid row sliding over the fixed lattice feels a
+    /// corrugated wall, and the paper's channel diverges (README, docs/fluid-fidelity.md).
     #[serde(default = "d_wall_model")]
     pub model: WallModel,
+    /// Accept `model = "particles"` under a flow along the walls, knowing that its wall force
+    /// is not physical there (for tests of the code paths, not for results). Default false.
+    #[serde(default)]
+    pub allow_sliding: bool,
     /// Rows of fixed wall particles on each side for `model = "particles"`, and the depth
     /// (in dx) of the band beyond each wall that the neighbor search covers [-]. Default 3.
     /// Range: ≥ 3 and ≥ 2h/dx, ≤ 10.
@@ -668,6 +682,7 @@ impl Default for Fluid {
             density_diffusion: 0.0,
             shifting: 0.0,
             background_pressure: 0.0,
+            shifting_band: 0.0,
             pressure_offset: 0.0,
             volume_correction: false,
         }
@@ -677,6 +692,7 @@ impl Default for Walls {
     fn default() -> Self {
         Self {
             model: d_wall_model(),
+            allow_sliding: false,
             rows: d_rows(),
         }
     }
@@ -1019,6 +1035,17 @@ impl Case {
                 ),
             ));
         }
+        let half = 0.5 * self.domain.height;
+        if !(0.0..=half).contains(&f.shifting_band) {
+            return Err(c.fail(
+                "fluid.shifting_band",
+                f.shifting_band,
+                format!(
+                    "allowed range [0, height/2 = {half}] m: the width of the band next to each \
+                     wall where the shifting acts, 0 for everywhere"
+                ),
+            ));
+        }
         let p0_max = f.density * f.sound_speed * f.sound_speed;
         if !(0.0..=p0_max).contains(&f.pressure_offset) {
             return Err(c.fail(
@@ -1049,6 +1076,26 @@ impl Case {
                 "walls.rows",
                 self.walls.rows,
                 format!("allowed range [{min_rows}, 10] (rows·dx must cover the support 2h)"),
+            ));
+        }
+        let driven = match &self.body_force.g_x {
+            Schedule::Constant(g) => *g != 0.0,
+            Schedule::Table(points) => points.iter().any(|p| p[1] != 0.0),
+        };
+        if self.walls.model == WallModel::Particles
+            && self.fluid.enabled
+            && driven
+            && !self.walls.allow_sliding
+        {
+            return Err(c.fail(
+                "walls.model",
+                "\"particles\"",
+                "refused for a fluid driven along the walls (body_force.g_x not zero): a fluid \
+                 row sliding over the fixed wall particles feels a corrugated wall, and the \
+                 paper's channel at dx = 2 mm diverges at t = 0.216 s (h = dx) or takes a wall \
+                 force 10-30 times the laminar one in the first 0.1 s (h = 1.3 dx); use \
+                 \"mirror\" (allowed: \"mirror\"; \"particles\" at rest, or with \
+                 walls.allow_sliding = true for tests of the code)",
             ));
         }
         Ok(())
@@ -1756,6 +1803,11 @@ mod tests {
         assert!(e.to_string().contains("channel"));
         let e = parse(text, "channel", &["time.dt=1e-3".into()]).unwrap_err();
         assert_eq!(e.key(), Some("time.dt"), "{e}");
+        // The wall band of the shifting: at most half the channel (0.045 m here).
+        assert!(parse(text, "channel", &["fluid.shifting_band=0.045".into()]).is_ok());
+        let e = parse(text, "channel", &["fluid.shifting_band=0.046".into()]).unwrap_err();
+        assert_eq!(e.key(), Some("fluid.shifting_band"), "{e}");
+        assert!(e.to_string().contains("0.045"), "{e}");
         let cant = builtin("cantilever").unwrap();
         let c = parse(
             cant,
@@ -1844,6 +1896,16 @@ mod tests {
             builtin("channel").unwrap(),
             "channel",
             &["walls.model=particles".into()],
+        )
+        .unwrap_err();
+        assert_eq!(c.key(), Some("walls.model"), "{c}");
+        let c = parse(
+            builtin("channel").unwrap(),
+            "channel",
+            &[
+                "walls.model=particles".into(),
+                "walls.allow_sliding=true".into(),
+            ],
         )
         .unwrap();
         assert_eq!(c.derived().n_wall, 2_400);

@@ -786,6 +786,7 @@ impl Simulation {
             &self.pairs,
             &self.particles,
             length,
+            self.case.fluid.shifting > 0.0,
             &mut self.shift_buf,
         );
         let (a, pb, h) = (
@@ -794,6 +795,7 @@ impl Simulation {
             self.case.h(),
         );
         let height = self.case.domain.height;
+        let band = self.case.fluid.shifting_band;
         let grad = &self.shift_buf;
         let p = &mut self.particles;
         (
@@ -814,7 +816,12 @@ impl Simulation {
                 }
                 let g = &grad[i];
                 let speed = vx.hypot(*vy);
+                let w = shifting::band_factor(band, h, y.min(height - *y));
+                if w == 0.0 {
+                    return;
+                }
                 let ([sx, sy], fa) = shifting::shift(a, pb, h, speed, *rho, dt, [g[0], g[1]]);
+                let (sx, sy) = (w * sx, w * sy);
                 *x = wrap(*x + sx, length);
                 // A shift never takes a particle through a wall.
                 *y = (*y + sy).clamp(1e-9 * height, height * (1.0 - 1e-9));

@@ -89,8 +89,16 @@ fn rigid_fiber_momentum_balance() {
 /// A 2 cm fiber in a 0.1 m × 0.04 m channel at dx = 4 mm driven by g_x = 200 m/s² (several
 /// metres per second within 0.03 s), with wall model `walls` and the settings `extra`.
 fn fast_flow_case(walls: &str, extra: &[&str]) -> Case {
+    let sliding = if walls == "particles" {
+        // Fixed wall particles are refused under a flow along them unless asked for: here
+        // they exercise the code paths, not the physics.
+        "walls.allow_sliding=true"
+    } else {
+        "walls.allow_sliding=false"
+    };
     let walls = format!("walls.model={walls}");
     let mut set = vec![
+        sliding,
         "domain.dx=4e-3",
         "domain.length=0.1",
         "domain.height=0.04",
@@ -302,6 +310,42 @@ fn an_inset_row_removes_the_extent_part_of_the_early_drag() {
         "{}{}",
         t(&at_ends),
         t(&inset)
+    );
+}
+
+/// `fluid.shifting_band` keeps the background-pressure shift next to the walls and out of a
+/// fiber's neighbourhood. In the small channel at dx = 1 mm the shift everywhere
+/// (`fluid.background_pressure = 4e7` with the volume correction) takes the early drag from
+/// the paper scheme's +79 % to +10.7 % against ρ J dU/dt, by rearranging the plate's
+/// neighbours; with a band of 1 mm (the shift fading to nothing 3 mm from each wall, the
+/// plate's nearest fluid neighbours 4 mm away) it is +51.9 % (reached). The shift at the walls
+/// still reaches the plate through the pressure (docs/fluid-fidelity.md, "A shift next to the
+/// walls only"), so the band is not the paper's scheme there. Asserted: the band at least 0.3
+/// above the shift everywhere (a band that let the shift reach the plate fails) and not above
+/// the paper scheme's error (+0.02 for the run-to-run spread).
+#[test]
+fn a_wall_band_keeps_the_shift_out_of_a_fibers_neighbourhood() {
+    let options = [
+        "fluid.background_pressure=4e7",
+        "fluid.volume_correction=true",
+    ];
+    let paper = small_plate("1e-3", &[]);
+    let everywhere = small_plate("1e-3", &options);
+    let band = small_plate(
+        "1e-3",
+        &[options[0], options[1], "fluid.shifting_band=1e-3"],
+    );
+    let t = fibersph::validate::added_mass::table;
+    let tables = || format!("{}{}{}", t(&paper), t(&everywhere), t(&band));
+    assert!(
+        band.rel_error > everywhere.rel_error + 0.3,
+        "the shift reached the plate: {}",
+        tables()
+    );
+    assert!(
+        band.rel_error < paper.rel_error + 0.02,
+        "the band above the paper's scheme: {}",
+        tables()
     );
 }
 

@@ -491,12 +491,14 @@ fn channel_rows_slide_with_background_pressure_and_volume_correction() {
         let mut set = vec![
             "domain.dx=2e-3",
             "domain.length=0.04",
-            "domain.height=0.02",
             "porous.enabled=false",
             "time.t_end=0.5",
             "output.vtk_every=0",
-            "output.profile_bins=10",
         ];
+        // A height among the options replaces the 20 mm.
+        if !options.iter().any(|o| o.starts_with("domain.height=")) {
+            set.extend_from_slice(&["domain.height=0.02", "output.profile_bins=10"]);
+        }
         set.extend_from_slice(options);
         let dir = tmpdir(&format!("channel-rows-{tag}"));
         run::run(
@@ -522,6 +524,26 @@ fn channel_rows_slide_with_background_pressure_and_volume_correction() {
     assert!(
         both.iter().all(|&e| e < 0.04),
         "both options: profile RMS {both:?}"
+    );
+    // With the shift in a band next to each wall only (`fluid.shifting_band`) the rows slide
+    // as with the shift everywhere, where the band holds the wall layer: 30 mm high, p_b =
+    // 4 ρ0 c², a band of 5 mm fading over the next 4 mm (the middle 12 mm unshifted). Reached
+    // 2.55 / 2.76 % (everywhere 2.57 / 2.84 %); tolerance 4 %. (Not every band does: with p_b =
+    // ρ0 c² this one gives 6.0 / 4.3 % against 2.0 / 2.0 %, and a 4 mm band in the 20 mm
+    // channel 16.3 / 4.7 %; docs/fluid-fidelity.md.)
+    let band = run_with(
+        "band",
+        &[
+            "fluid.background_pressure=4e7",
+            vc,
+            "fluid.shifting_band=5e-3",
+            "domain.height=0.03",
+            "output.profile_bins=15",
+        ],
+    );
+    assert!(
+        band.iter().all(|&e| e < 0.04),
+        "both options in a wall band: profile RMS {band:?}"
     );
     for (tag, option) in [("pb", pb), ("vc", vc)] {
         let one = run_with(tag, &[option]);

@@ -42,8 +42,26 @@ pub type Gradients = [f64; 8];
 /// ∇C_a = Σ_b V_b ∇_a W_ab, ∇ρ_a = Σ_b V_b (ρ_b − ρ_a) ∇_a W_ab and ∇u_a = Σ_b V_b (u_b − u_a)
 /// ⊗ ∇_a W_ab of every particle into `out` (over the pair list, with the mirror images of the
 /// walls: an image has its particle's density and the no-slip velocity −u); `length` is the
-/// period in x [m].
+/// period in x [m]. With `velocity` false the velocity gradient is left at zero (it is used
+/// only by the Skillen part of the shift), and the pass does half the work.
 pub fn gradients(
+    m: &FluidModel,
+    pairs: &PairBands,
+    p: &Particles,
+    length: f64,
+    velocity: bool,
+    out: &mut Vec<Gradients>,
+) {
+    if velocity {
+        gradients_first::<8>(m, pairs, p, length, out)
+    } else {
+        gradients_first::<4>(m, pairs, p, length, out)
+    }
+}
+
+/// [`gradients`] for the first `N` entries of [`Gradients`] (4: ∇C and ∇ρ; 8: all), the
+/// rest left at zero.
+fn gradients_first<const N: usize>(
     m: &FluidModel,
     pairs: &PairBands,
     p: &Particles,
@@ -92,10 +110,10 @@ pub fn gradients(
                 let rb = &mut w[b];
                 rb[0] -= tb[0];
                 rb[1] -= tb[1];
-                for k in 2..8 {
+                for k in 2..N {
                     rb[k] += tb[k];
                 }
-                for k in 0..8 {
+                for k in 0..N {
                     acc[k] += ta[k];
                 }
             }
@@ -111,13 +129,13 @@ pub fn gradients(
                     let f = m.kernel.dw_dr(r) / r;
                     let (dr, du, dv) = (rho[b] - rho[a], -vx[b] - vx[a], -vy[b] - vy[a]);
                     let t = terms(volume(b), f * dx, f * dy, dr, du, dv);
-                    for k in 0..8 {
+                    for k in 0..N {
                         acc[k] += t[k];
                     }
                 }
             }
             let ra = &mut w[a];
-            for k in 0..8 {
+            for k in 0..N {
                 ra[k] += acc[k];
             }
         }
@@ -156,9 +174,32 @@ pub fn shift(
     (s, ks / k)
 }
 
+/// The factor on the shift of a particle at distance `d` [m] from the nearer wall for a band
+/// of width `band` [m] (`fluid.shifting_band`; 0 = everywhere) and smoothing length `h` [m]:
+/// 1 within the band, falling linearly to 0 over the next 2h.
+#[inline]
+pub fn band_factor(band: f64, h: f64, d: f64) -> f64 {
+    if band <= 0.0 {
+        1.0
+    } else {
+        (1.0 - (d - band) / (2.0 * h)).clamp(0.0, 1.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_band_holds_the_shift_next_to_the_walls() {
+        let h = 1e-3;
+        assert_eq!(band_factor(0.0, h, 0.04), 1.0);
+        assert_eq!(band_factor(5e-3, h, 1e-3), 1.0);
+        assert_eq!(band_factor(5e-3, h, 5e-3), 1.0);
+        assert!((band_factor(5e-3, h, 6e-3) - 0.5).abs() < 1e-12);
+        assert_eq!(band_factor(5e-3, h, 7e-3), 0.0);
+        assert_eq!(band_factor(5e-3, h, 0.04), 0.0);
+    }
 
     #[test]
     fn shift_points_down_the_gradient_and_is_capped() {
