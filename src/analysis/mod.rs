@@ -74,6 +74,9 @@ pub enum AnalysisError {
     Column(PathBuf, String),
     #[error("{0}")]
     Write(String),
+    /// A run directory's `case.toml` that does not load (the error names the file).
+    #[error("{0}")]
+    Case(#[from] crate::case::CaseError),
 }
 
 /// The columns of a CSV file with `name [unit]` headers, by name.
@@ -267,9 +270,7 @@ impl Report {
 /// The case of run directory `dir`, from its `case.toml`.
 pub fn run_case_of(dir: &Path) -> Result<Case, AnalysisError> {
     let case_path = dir.join("case.toml");
-    Ok(case::load(&case_path.to_string_lossy(), &[])
-        .map_err(|e| AnalysisError::Read(case_path.clone(), e.to_string()))?
-        .case)
+    Ok(case::load(&case_path.to_string_lossy(), &[])?.case)
 }
 
 /// Analyses run directory `dir`: writes `figures/` and merges the results into
