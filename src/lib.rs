@@ -45,6 +45,7 @@ pub mod pool;
 pub mod run;
 pub mod sim;
 pub mod study;
+pub mod sweep;
 pub mod validate;
 
 pub use error::{Divergence, Error};

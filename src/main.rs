@@ -122,6 +122,23 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// A parameter sweep: every combination of the spec's axes over a base case, each case
+    /// validated before any runs, then run into DIR/<index>-<values>/ (finished cases kept,
+    /// interrupted ones resumed, a diverged one reported and the rest run), and DIR/sweep.csv.
+    Sweep {
+        /// The spec (TOML): `base = "demo"`, `[set]` overrides for every case, `[axes]` the
+        /// grid (lists of values, or `{ from, to, count, scale = "linear" | "log" }`).
+        spec: PathBuf,
+        /// Output directory (default runs/<the spec's file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Cases run at the same time, each on threads/jobs worker threads.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Run a validation case and compare it with its reference.
     Validate {
         #[command(subcommand)]
@@ -297,6 +314,12 @@ fn main() {
             json,
         } => cmd::bench(steps, threads, repeat, set, case, from, json),
         Command::Validate { which } => cmd::validate::validate(which),
+        Command::Sweep {
+            spec,
+            out,
+            jobs,
+            threads,
+        } => cmd::sweep::sweep(&spec, out, jobs, threads),
         Command::Paper {
             quick,
             out,

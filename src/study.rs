@@ -161,6 +161,48 @@ pub enum Ended {
     Interrupted,
 }
 
+/// Takes up case `i` of `cases` (name, directory) on `per` threads: [`run_case`] in the
+/// state its directory is in, told to `observer`.
+fn take_up(
+    cases: &[(String, std::path::PathBuf)],
+    i: usize,
+    per: usize,
+    alone: bool,
+    interrupt: &Arc<AtomicBool>,
+    observer: &dyn Observer,
+    fresh: &(impl Fn(usize) -> Result<Case, Error> + Sync),
+) -> Result<Outcome, Error> {
+    let (name, dir) = &cases[i];
+    let state = state_of(dir);
+    observer.starting(name, state);
+    let mut progress = observer.progress(name, alone);
+    let outcome = run_case(dir, state, per, interrupt, &mut *progress, || fresh(i));
+    drop(progress);
+    if let Ok(o) = &outcome {
+        observer.ended(name, o);
+    }
+    outcome
+}
+
+/// Runs every case `(name, dir)` as [`run_cases`] does, but a case that diverges does not end
+/// the others (a sweep: each case stands alone); once `interrupt` is set no further case
+/// starts. Each case's outcome by index (None: not started); an error other than an
+/// interruption or a divergence ends it.
+pub fn run_each(
+    cases: &[(String, std::path::PathBuf)],
+    jobs: usize,
+    threads: usize,
+    interrupt: &Arc<AtomicBool>,
+    observer: &dyn Observer,
+    fresh: impl Fn(usize) -> Result<Case, Error> + Sync,
+) -> Result<Vec<Option<Outcome>>, Error> {
+    let jobs = jobs.clamp(1, cases.len().max(1));
+    let outcomes = side_by_side(cases.len(), jobs, threads, interrupt, |i, per| {
+        take_up(cases, i, per, jobs == 1, interrupt, observer, &fresh)
+    })?;
+    outcomes.into_iter().map(Option::transpose).collect()
+}
+
 /// Runs the cases `(name, dir)` of a study ([`run_case`] each, `fresh(i)` giving the case
 /// to start the i-th afresh), one after another (`jobs` = 1: the first that stops ends the
 /// study) or `jobs` at a time on `threads / jobs` threads each ([`side_by_side`]: no further
@@ -174,16 +216,7 @@ pub fn run_cases(
     fresh: impl Fn(usize) -> Result<Case, Error> + Sync,
 ) -> Result<Ended, Error> {
     let one = |i: usize, per: usize, alone: bool| -> Result<Outcome, Error> {
-        let (name, dir) = &cases[i];
-        let state = state_of(dir);
-        observer.starting(name, state);
-        let mut progress = observer.progress(name, alone);
-        let outcome = run_case(dir, state, per, interrupt, &mut *progress, || fresh(i));
-        drop(progress);
-        if let Ok(o) = &outcome {
-            observer.ended(name, o);
-        }
-        outcome
+        take_up(cases, i, per, alone, interrupt, observer, &fresh)
     };
     let jobs = jobs.clamp(1, cases.len().max(1));
     if jobs == 1 {

@@ -771,3 +771,122 @@ fn validate_added_mass_runs_compares_and_refuses_a_flexible_fiber() {
     assert!(err.contains("fiber.0.constraint"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph sweep`: a 2 × 2 grid over a tiny channel with `--jobs 2` gives four case
+/// directories named by index and values and a `sweep.csv` with one row each, the axes as
+/// columns in the spec's order; a second call keeps every finished case; a case that diverges
+/// (a density guard band that a case of the grid breaks) is reported, the others run, the exit
+/// code is 3; a spec whose grid holds a value the case validation refuses runs nothing and
+/// names the axis and the value.
+#[test]
+fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
+    let dir = tmpdir("sweep");
+    std::fs::create_dir_all(&dir).unwrap();
+    let common = r#"base = "channel"
+[set]
+"domain.length" = 0.04
+"domain.height" = 0.02
+"domain.dx" = 2e-3
+"porous.enabled" = false
+"output.vtk_every" = 0
+"#;
+    let spec = dir.join("grid.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "{common}\"time.t_end\" = 0.002\n[axes]\n\"fluid.viscosity\" = [0.004, 0.008]\n\
+             \"body_force.g_x\" = {{ from = 1.0, to = 4.0, count = 2, scale = \"log\" }}\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let run = |spec: &Path| {
+        bin()
+            .args([
+                "sweep",
+                spec.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--jobs", "2", "--threads", "2"])
+            .output()
+            .unwrap()
+    };
+    let first = run(&spec);
+    let err = String::from_utf8_lossy(&first.stderr).to_string();
+    assert_eq!(first.status.code(), Some(0), "{err}");
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 5, "{csv}");
+    assert!(
+        lines[0].starts_with("index,fluid.viscosity,body_force.g_x,status,dir,"),
+        "{csv}"
+    );
+    let cells: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
+    let expect = [
+        ("0.004", "1.0"),
+        ("0.004", "4.0"),
+        ("0.008", "1.0"),
+        ("0.008", "4.0"),
+    ];
+    for (i, (row, (mu, g))) in cells.iter().zip(expect).enumerate() {
+        assert_eq!(
+            (row[0], row[1], row[2], row[3]),
+            (&*i.to_string(), mu, g, "finished")
+        );
+        let name = format!("{i:03}-fluid.viscosity={mu}-body_force.g_x={g}");
+        assert_eq!(row[4], name);
+        assert!(out.join(&name).join("series.csv").is_file());
+        // u_mean after 2 ms of g: g t, less a little wall friction.
+        let u: f64 = row[7].parse().unwrap();
+        let g: f64 = g.parse().unwrap();
+        assert!((u / (g * 0.002) - 1.0).abs() < 0.01, "row {i}: u_mean {u}");
+    }
+    // Again: every case kept, nothing rerun.
+    let again = run(&spec);
+    let err = String::from_utf8_lossy(&again.stderr).to_string();
+    assert_eq!(again.status.code(), Some(0), "{err}");
+    assert_eq!(err.matches("finished earlier, kept").count(), 4, "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
+    // A case that diverges: the others still run, and the row says so.
+    std::fs::remove_dir_all(&out).unwrap();
+    let guard = dir.join("guard.toml");
+    std::fs::write(
+        &guard,
+        format!(
+            "{common}\"time.t_end\" = 0.0095\n\"fluid.sound_speed\" = 0.5\n\
+             \"body_force.g_x\" = 50.0\n\"guards.density_min\" = 0.5\n\
+             [axes]\n\"guards.density_max\" = [1.0000001, 1.5]\n"
+        ),
+    )
+    .unwrap();
+    let bad = run(&guard);
+    let err = String::from_utf8_lossy(&bad.stderr).to_string();
+    assert_eq!(bad.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("000-guards.density_max=1.0000001: diverged"),
+        "{err}"
+    );
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert!(rows[0].starts_with("0,1.0000001,diverged,"), "{csv}");
+    assert!(rows[1].starts_with("1,1.5,finished,"), "{csv}");
+    // A refused value: nothing runs, and the error names the file, the axis and the value.
+    std::fs::remove_dir_all(&out).unwrap();
+    let refused = dir.join("refused.toml");
+    std::fs::write(
+        &refused,
+        format!("{common}\"time.t_end\" = 0.002\n[axes]\n\"fluid.viscosity\" = [0.004, -1.0]\n"),
+    )
+    .unwrap();
+    let no = run(&refused);
+    let err = String::from_utf8_lossy(&no.stderr).to_string();
+    assert_eq!(no.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("refused.toml: case 1 (fluid.viscosity = -1.0)"),
+        "{err}"
+    );
+    assert!(err.contains("fluid.viscosity"), "{err}");
+    assert!(!out.exists(), "a refused sweep created {}", out.display());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

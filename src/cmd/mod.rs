@@ -2,6 +2,7 @@
 //! library and prints what it returns, and gives the exit code (see `main.rs`).
 
 pub mod progress;
+pub mod sweep;
 pub mod validate;
 
 use crate::CasesAction;
@@ -196,7 +197,7 @@ pub fn bench(
 
 /// The command line's [`study::Observer`]: what a study does with each case on stderr, a bar
 /// (or, side by side, labelled log lines) while it runs, the end of each run.
-struct Say;
+pub struct Say;
 
 impl study::Observer for Say {
     fn progress(&self, name: &str, alone: bool) -> Box<dyn FnMut(&Progress) + Send> {

@@ -1,0 +1,544 @@
+//! Parameter sweeps (`fibersph sweep SPEC.toml`): one base case, overrides for every case,
+//! and axes whose every combination is one case, each run in a directory of its own with
+//! the keep/resume rules of [`crate::study`]. The spec:
+//!
+//! ```toml
+//! base = "demo"               # a built-in case or a case file
+//! [set]                       # overrides for every case, as --set
+//! "time.t_end" = 0.5
+//! [axes]                      # the grid: every combination, the first axis slowest
+//! "fiber.0.ei" = [1.4e-3, 2.8e-3]
+//! "body_force.g_x" = { from = 1.0, to = 4.0, count = 3, scale = "log" }
+//! ```
+//!
+//! An axis is a list of values (numbers, strings, booleans, arrays: anything a `--set` takes)
+//! or a range `{ from, to, count, scale = "linear" | "log" }` (count ≥ 1; from and to both
+//! included; log needs both > 0). Every case is validated before any runs, and an error names
+//! the spec file, the axis and the value. `sweep.csv` has one row per case.
+
+use crate::case::{self, Case, CaseError};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One axis of the grid: a case key and its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub key: String,
+    pub values: Vec<toml::Value>,
+}
+
+/// A sweep spec ([module docs](self)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spec {
+    /// The base case: a built-in name or a case file (relative to the working directory).
+    pub base: String,
+    /// `key=value` overrides for every case, in the spec's order.
+    pub set: Vec<String>,
+    /// The axes in the spec's order (the first varies slowest).
+    pub axes: Vec<Axis>,
+}
+
+/// Why a spec was refused; every variant names the spec file.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    #[error("{file}: {message}")]
+    Spec { file: String, message: String },
+    /// A case of the grid that the case validation refuses.
+    #[error("{file}: case {index} ({point}): {source}")]
+    Case {
+        file: String,
+        index: usize,
+        /// The point's axis values, `key = value, ...`, the refused axis first.
+        point: String,
+        source: Box<CaseError>,
+    },
+}
+
+/// One case of the grid: its index and its value on each axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    pub index: usize,
+    pub values: Vec<toml::Value>,
+}
+
+/// A case's value as `--set` takes it (TOML: strings quoted, arrays bracketed).
+fn value_text(v: &toml::Value) -> String {
+    v.to_string()
+}
+
+impl Spec {
+    /// Reads the spec text `text` of file `file` (the name errors give).
+    pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+        let fail = |message: String| SpecError::Spec {
+            file: file.to_string(),
+            message,
+        };
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| fail(e.to_string()))?;
+        for key in table.keys() {
+            if !["base", "set", "axes"].contains(&key.as_str()) {
+                return Err(fail(format!(
+                    "unknown key `{key}` (allowed: base, [set], [axes])"
+                )));
+            }
+        }
+        let base = match table.get("base") {
+            Some(toml::Value::String(s)) if !s.is_empty() => s.clone(),
+            Some(v) => {
+                return Err(fail(format!(
+                    "`base` = {v}: must be a built-in case name or a case file, as a string"
+                )))
+            }
+            None => {
+                return Err(fail(
+                    "`base` missing: the case every point starts from".into(),
+                ))
+            }
+        };
+        let section = |name: &str| -> Result<toml::Table, SpecError> {
+            match table.get(name) {
+                None => Ok(toml::Table::new()),
+                Some(toml::Value::Table(t)) => Ok(t.clone()),
+                Some(v) => Err(fail(format!("`{name}` = {v}: must be a table, [{name}]"))),
+            }
+        };
+        let set: Vec<String> = section("set")?
+            .iter()
+            .map(|(k, v)| format!("{k}={}", value_text(v)))
+            .collect();
+        let mut axes = Vec::new();
+        for (key, v) in section("axes")? {
+            let values = match &v {
+                toml::Value::Array(vals) => vals.clone(),
+                toml::Value::Table(range) => {
+                    range_values(range).map_err(|m| fail(format!("axis `{key}` = {v}: {m}")))?
+                }
+                _ => {
+                    return Err(fail(format!(
+                        "axis `{key}` = {v}: must be a list of values or a range \
+                         {{ from, to, count, scale }}"
+                    )))
+                }
+            };
+            if values.is_empty() {
+                return Err(fail(format!(
+                    "axis `{key}` is empty: give at least one value"
+                )));
+            }
+            if section("set")?.contains_key(&key) {
+                return Err(fail(format!("`{key}` is both an axis and in [set]")));
+            }
+            axes.push(Axis { key, values });
+        }
+        if axes.is_empty() {
+            return Err(fail(
+                "[axes] has no axis: a sweep needs at least one".into(),
+            ));
+        }
+        Ok(Spec { base, set, axes })
+    }
+
+    /// Reads the spec file `path`.
+    pub fn load(path: &Path) -> Result<Spec, SpecError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError::Spec {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Spec::parse(&text, &file)
+    }
+
+    /// The grid's points, the first axis varying slowest.
+    pub fn points(&self) -> Vec<Point> {
+        let n: usize = self.axes.iter().map(|a| a.values.len()).product();
+        (0..n)
+            .map(|index| {
+                let mut rest = index;
+                let mut values = vec![toml::Value::Boolean(false); self.axes.len()];
+                for (k, axis) in self.axes.iter().enumerate().rev() {
+                    let m = axis.values.len();
+                    values[k] = axis.values[rest % m].clone();
+                    rest /= m;
+                }
+                Point { index, values }
+            })
+            .collect()
+    }
+
+    /// The overrides of `point`: the spec's `[set]`, then its axis values.
+    pub fn overrides(&self, point: &Point) -> Vec<String> {
+        let mut o = self.set.clone();
+        for (axis, v) in self.axes.iter().zip(&point.values) {
+            o.push(format!("{}={}", axis.key, value_text(v)));
+        }
+        o
+    }
+
+    /// The point's axis values as `key = value, ...`.
+    pub fn describe(&self, point: &Point) -> String {
+        self.axes
+            .iter()
+            .zip(&point.values)
+            .map(|(a, v)| format!("{} = {}", a.key, value_text(v)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The directory name of `point`: its index and values, e.g.
+    /// `003-fiber.0.ei=0.0028-body_force.g_x=2.0` (characters other than letters, digits and
+    /// `.=+-_` replaced by `_`).
+    pub fn dir_name(&self, point: &Point) -> String {
+        let mut s = format!("{:03}", point.index);
+        for (a, v) in self.axes.iter().zip(&point.values) {
+            let _ = write!(s, "-{}={}", a.key, value_text(v));
+        }
+        s.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || ".=+-_".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    }
+
+    /// Every case of the grid, validated (the first refused one is the error, naming the
+    /// spec file `file`, the axis and the value).
+    pub fn cases(&self, file: &str) -> Result<Vec<(Point, Case)>, SpecError> {
+        let mut out = Vec::new();
+        for point in self.points() {
+            let case = case::load(&self.base, &self.overrides(&point)).map_err(|source| {
+                // The refused axis first, when the error names one.
+                let key = source.key().map(|k| k.replace('[', ".").replace(']', ""));
+                let mut parts: Vec<(usize, String)> = self
+                    .axes
+                    .iter()
+                    .zip(&point.values)
+                    .map(|(a, v)| {
+                        let first = key.as_deref() == Some(a.key.as_str());
+                        (
+                            usize::from(!first),
+                            format!("{} = {}", a.key, value_text(v)),
+                        )
+                    })
+                    .collect();
+                parts.sort_by_key(|p| p.0);
+                SpecError::Case {
+                    file: file.to_string(),
+                    index: point.index,
+                    point: parts
+                        .into_iter()
+                        .map(|p| p.1)
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    source: Box::new(source),
+                }
+            })?;
+            out.push((point, case.case));
+        }
+        Ok(out)
+    }
+}
+
+/// The values of a range table `{ from, to, count, scale }`.
+fn range_values(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
+    for k in t.keys() {
+        if !["from", "to", "count", "scale"].contains(&k.as_str()) {
+            return Err(format!(
+                "unknown range key `{k}` (allowed: from, to, count, scale)"
+            ));
+        }
+    }
+    let num = |k: &str| -> Result<f64, String> {
+        match t.get(k) {
+            Some(toml::Value::Float(f)) if f.is_finite() => Ok(*f),
+            Some(toml::Value::Integer(i)) => Ok(*i as f64),
+            Some(v) => Err(format!("`{k}` = {v}: must be a finite number")),
+            None => Err(format!("`{k}` missing")),
+        }
+    };
+    let (from, to) = (num("from")?, num("to")?);
+    let count = match t.get("count") {
+        Some(toml::Value::Integer(n)) if (1..=10_000).contains(n) => *n as usize,
+        Some(v) => return Err(format!("`count` = {v}: allowed range [1, 10000]")),
+        None => return Err("`count` missing".into()),
+    };
+    let log = match t.get("scale").map(|v| v.as_str()) {
+        None | Some(Some("linear")) => false,
+        Some(Some("log")) => true,
+        Some(_) => return Err("`scale`: allowed \"linear\" or \"log\"".into()),
+    };
+    if log && !(from > 0.0 && to > 0.0) {
+        return Err(format!(
+            "a log range needs from > 0 and to > 0 (got {from}, {to})"
+        ));
+    }
+    Ok((0..count)
+        .map(|k| {
+            let s = if count == 1 {
+                0.0
+            } else {
+                k as f64 / (count - 1) as f64
+            };
+            let v = if k + 1 == count {
+                to
+            } else if log {
+                from * (to / from).powf(s)
+            } else {
+                from + (to - from) * s
+            };
+            toml::Value::Float(if count == 1 { from } else { v })
+        })
+        .collect())
+}
+
+/// What `sweep.csv` says of one case, read from its directory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub index: usize,
+    pub dir: PathBuf,
+    /// `run.json`'s status ("finished", "diverged", "interrupted"), or "not started".
+    pub status: String,
+    /// Wall time of the run [s] (NaN if not started).
+    pub wall_s: f64,
+    /// Time reached [s] and u_mean there [m/s], from the last row of `series.csv` (NaN if none).
+    pub t: f64,
+    pub u_mean: f64,
+    /// The drag fit D = αU^β over the run (finished fiber cases; `fibersph analyze`'s fit).
+    pub alpha: Option<f64>,
+    pub beta: Option<f64>,
+}
+
+/// Reads the row of the case in `dir` ([`Row`]); a finished case with a fiber is analysed
+/// (`fibersph analyze`: `summary.json` and `figures/` in its directory) for the drag fit.
+pub fn row_of(index: usize, dir: &Path, has_fiber: bool) -> Row {
+    let run: Option<serde_json::Value> = std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok());
+    let status = run
+        .as_ref()
+        .and_then(|v| v["status"].as_str().map(str::to_string))
+        .unwrap_or_else(|| "not started".into());
+    let wall_s = run
+        .as_ref()
+        .and_then(|v| v["wall_s"].as_f64())
+        .unwrap_or(f64::NAN);
+    let (mut t, mut u_mean) = (f64::NAN, f64::NAN);
+    if let Ok(series) = crate::analysis::Table::read(&dir.join("series.csv")) {
+        if let (Ok(ts), Ok(us)) = (series.col("t"), series.col("u_mean")) {
+            t = ts.last().copied().unwrap_or(f64::NAN);
+            u_mean = us.last().copied().unwrap_or(f64::NAN);
+        }
+    }
+    let (mut alpha, mut beta) = (None, None);
+    if has_fiber && status == "finished" {
+        let fit = crate::analysis::analyze(dir, &Default::default())
+            .ok()
+            .and_then(|r| r.drag.and_then(|d| d.fit));
+        if let Some(f) = fit {
+            (alpha, beta) = (Some(f.alpha), Some(f.beta));
+        }
+    }
+    Row {
+        index,
+        dir: dir.to_path_buf(),
+        status,
+        wall_s,
+        t,
+        u_mean,
+        alpha,
+        beta,
+    }
+}
+
+/// `sweep.csv`: one line per case, the axis values in the spec's order.
+pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
+    let mut s = String::from("index");
+    for a in &spec.axes {
+        let _ = write!(s, ",{}", csv_cell(&a.key));
+    }
+    s.push_str(",status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta\n");
+    let num = |v: f64| {
+        if v.is_finite() {
+            format!("{v:.6e}")
+        } else {
+            String::new()
+        }
+    };
+    let opt = |v: Option<f64>| v.map(num).unwrap_or_default();
+    for (p, r) in points.iter().zip(rows) {
+        let _ = write!(s, "{}", p.index);
+        for v in &p.values {
+            let _ = write!(s, ",{}", csv_cell(&value_text(v)));
+        }
+        let dir = r.dir.file_name().map(|d| d.to_string_lossy().to_string());
+        let _ = writeln!(
+            s,
+            ",{},{},{},{},{},{},{}",
+            r.status,
+            csv_cell(&dir.unwrap_or_default()),
+            num(r.wall_s),
+            num(r.t),
+            num(r.u_mean),
+            opt(r.alpha),
+            opt(r.beta)
+        );
+    }
+    s
+}
+
+/// A CSV cell, quoted where it holds a comma or a quote.
+fn csv_cell(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SPEC: &str = r#"
+base = "channel"
+[set]
+"time.t_end" = 0.01
+[axes]
+"fluid.viscosity" = [0.004, 0.008]
+"body_force.g_x" = { from = 1.0, to = 4.0, count = 3, scale = "log" }
+"#;
+
+    #[test]
+    fn the_grid_is_every_combination_in_the_specs_order() {
+        let s = Spec::parse(SPEC, "s.toml").unwrap();
+        assert_eq!(s.base, "channel");
+        assert_eq!(s.set, vec!["time.t_end=0.01".to_string()]);
+        // The spec's order, not the alphabet's.
+        assert_eq!(s.axes[0].key, "fluid.viscosity");
+        let g: Vec<f64> = s.axes[1]
+            .values
+            .iter()
+            .map(|v| v.as_float().unwrap())
+            .collect();
+        assert_eq!(g.len(), 3);
+        assert_eq!((g[0], g[2]), (1.0, 4.0));
+        assert!((g[1] - 2.0).abs() < 1e-12, "log midpoint {}", g[1]);
+        let p = s.points();
+        assert_eq!(p.len(), 6);
+        // The first axis slowest.
+        assert_eq!(
+            s.describe(&p[0]),
+            "fluid.viscosity = 0.004, body_force.g_x = 1.0"
+        );
+        assert_eq!(
+            s.describe(&p[2]),
+            "fluid.viscosity = 0.004, body_force.g_x = 4.0"
+        );
+        assert_eq!(
+            s.describe(&p[3]),
+            "fluid.viscosity = 0.008, body_force.g_x = 1.0"
+        );
+        assert_eq!(
+            s.overrides(&p[4]),
+            [
+                "time.t_end=0.01",
+                "fluid.viscosity=0.008",
+                "body_force.g_x=2.0"
+            ]
+        );
+        assert_eq!(
+            s.dir_name(&p[5]),
+            "005-fluid.viscosity=0.008-body_force.g_x=4.0"
+        );
+        let lin = Spec::parse(
+            "base = \"channel\"\n[axes]\n\"time.t_end\" = { from = 0.1, to = 0.3, count = 3 }\n",
+            "s.toml",
+        )
+        .unwrap();
+        let v: Vec<f64> = lin.axes[0]
+            .values
+            .iter()
+            .map(|v| v.as_float().unwrap())
+            .collect();
+        assert!((v[1] - 0.2).abs() < 1e-15 && v[2] == 0.3, "{v:?}");
+    }
+
+    #[test]
+    fn bad_specs_are_refused_naming_the_file_the_axis_and_the_value() {
+        let refused = |text: &str, needle: &str| {
+            let e = Spec::parse(text, "bad.toml")
+                .and_then(|s| s.cases("bad.toml").map(|_| ()))
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("bad.toml: "), "{e}");
+            assert!(e.contains(needle), "`{needle}` not in: {e}");
+        };
+        refused("base = \"channel\"\n[axis]\n", "unknown key `axis`");
+        refused("[axes]\n\"time.t_end\" = [0.1]\n", "`base` missing");
+        refused(
+            "base = \"channel\"\n[axes]\n\"time.t_end\" = []\n",
+            "axis `time.t_end` is empty",
+        );
+        refused("base = \"channel\"\n", "[axes] has no axis");
+        refused(
+            "base = \"channel\"\n[axes]\n\"time.t_end\" = { from = 0.0, to = 1.0, count = 3, scale = \"log\" }\n",
+            "a log range needs from > 0",
+        );
+        refused(
+            "base = \"channel\"\n[axes]\n\"time.t_end\" = { from = 0.1, to = 1.0 }\n",
+            "`count` missing",
+        );
+        refused(
+            "base = \"channel\"\n[set]\n\"time.t_end\" = 0.1\n[axes]\n\"time.t_end\" = [0.2]\n",
+            "both an axis and in [set]",
+        );
+        // A value the case validation refuses: the case, the axis and the value, then the
+        // case error with its allowed range.
+        refused(
+            "base = \"channel\"\n[axes]\n\"fluid.viscosity\" = [0.004, -1.0]\n",
+            "case 1 (fluid.viscosity = -1.0): ",
+        );
+        refused(
+            "base = \"channel\"\n[axes]\n\"time.t_end\" = [0.1]\n\"fluid.viscosty\" = [0.004]\n",
+            "viscosty",
+        );
+        refused(
+            "base = \"no-such-case\"\n[axes]\n\"time.t_end\" = [0.1]\n",
+            "no-such-case",
+        );
+    }
+
+    #[test]
+    fn csv_cells_with_commas_are_quoted() {
+        let s = Spec::parse(
+            "base = \"demo\"\n[axes]\n\"fiber.0.center\" = [[0.1, 0.045]]\n",
+            "s.toml",
+        )
+        .unwrap();
+        let p = s.points();
+        assert_eq!(s.dir_name(&p[0]), "000-fiber.0.center=_0.1__0.045_");
+        let row = Row {
+            index: 0,
+            dir: PathBuf::from("out/000"),
+            status: "not started".into(),
+            wall_s: f64::NAN,
+            t: f64::NAN,
+            u_mean: f64::NAN,
+            alpha: None,
+            beta: None,
+        };
+        let text = csv_text(&s, &p, &[row]);
+        let mut lines = text.lines();
+        assert_eq!(
+            lines.next().unwrap(),
+            "index,fiber.0.center,status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta"
+        );
+        assert_eq!(
+            lines.next().unwrap(),
+            "0,\"[0.1, 0.045]\",not started,000,,,,,"
+        );
+    }
+}
