@@ -138,6 +138,23 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Run only the case of this index (a task of a cluster job array); sweep.csv is
+        /// left to `--collect`.
+        #[arg(long, value_name = "INDEX", conflicts_with_all = ["collect", "emit"])]
+        only: Option<usize>,
+        /// Run nothing: build sweep.csv from the case directories as they are.
+        #[arg(long, conflicts_with = "emit")]
+        collect: bool,
+        /// Run nothing: write DIR/sweep.sbatch, a Slurm job array of one task per case
+        /// (each `fibersph sweep SPEC --only $SLURM_ARRAY_TASK_ID`, resumable when requeued).
+        #[arg(long, value_parser = ["slurm"])]
+        emit: Option<String>,
+        /// The Slurm partition of the job array (`--emit slurm`).
+        #[arg(long, requires = "emit")]
+        partition: Option<String>,
+        /// The time limit of each task, HH:MM:SS (`--emit slurm`).
+        #[arg(long, requires = "emit")]
+        time: Option<String>,
     },
     /// Run a validation case and compare it with its reference.
     Validate {
@@ -319,7 +336,21 @@ fn main() {
             out,
             jobs,
             threads,
-        } => cmd::sweep::sweep(&spec, out, jobs, threads),
+            only,
+            collect,
+            emit,
+            partition,
+            time,
+        } => {
+            let what = if collect {
+                cmd::sweep::What::Collect
+            } else if emit.is_some() {
+                cmd::sweep::What::Slurm { partition, time }
+            } else {
+                cmd::sweep::What::Run { only }
+            };
+            cmd::sweep::sweep(&spec, out, jobs, threads, what)
+        }
         Command::Paper {
             quick,
             out,

@@ -398,6 +398,72 @@ fn csv_cell(s: &str) -> String {
     }
 }
 
+/// A word for a shell: single-quoted (a quote inside closed, escaped and reopened).
+fn shell_word(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
+
+/// The Slurm job array of a sweep of `cases` cases (`fibersph sweep --emit slurm`): one task
+/// per case, each running `exe sweep SPEC --out OUT --only $SLURM_ARRAY_TASK_ID` on its
+/// task's CPUs (`threads` asked for per task). A requeued or resubmitted task resumes its
+/// case from its checkpoint (Slurm's TERM, sent 120 s before the time limit, makes the run
+/// write one), and a finished one is kept. `time` is a Slurm time limit (`HH:MM:SS` or
+/// `D-HH:MM:SS`); the paths should be absolute. The error says what is wrong with `time`.
+pub fn slurm_script(
+    exe: &Path,
+    spec: &Path,
+    out: &Path,
+    cases: usize,
+    threads: usize,
+    partition: Option<&str>,
+    time: Option<&str>,
+) -> Result<String, String> {
+    if let Some(t) = time {
+        let (days, hms) = t.split_once('-').map_or((None, t), |(d, r)| (Some(d), r));
+        let fields: Vec<&str> = hms.split(':').collect();
+        let two_digits = |f: &&str| f.len() == 2 && f.bytes().all(|b| b.is_ascii_digit());
+        let ok = days.is_none_or(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+            && fields.len() == 3
+            && fields.iter().all(two_digits)
+            && fields[1] < "60"
+            && fields[2] < "60";
+        if !ok {
+            return Err(format!(
+                "--time {t}: expected HH:MM:SS or D-HH:MM:SS (e.g. 04:00:00)"
+            ));
+        }
+    }
+    let name = spec
+        .file_stem()
+        .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+    let mut s = String::from("#!/bin/bash\n");
+    let _ = writeln!(s, "#SBATCH --job-name=fibersph-{name}");
+    let _ = writeln!(s, "#SBATCH --array=0-{}", cases.saturating_sub(1));
+    let _ = writeln!(s, "#SBATCH --ntasks=1");
+    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", threads.max(1));
+    let _ = writeln!(s, "#SBATCH --output={}/slurm-%A_%a.out", out.display());
+    if let Some(p) = partition {
+        let _ = writeln!(s, "#SBATCH --partition={p}");
+    }
+    if let Some(t) = time {
+        let _ = writeln!(s, "#SBATCH --time={t}");
+    }
+    s.push_str("#SBATCH --requeue\n#SBATCH --signal=B:TERM@120\n");
+    let _ = writeln!(
+        s,
+        "# One case of the sweep {} per task; `fibersph sweep ... --collect` builds sweep.csv.",
+        spec.display()
+    );
+    let _ = writeln!(
+        s,
+        "exec {} sweep {} --out {} --only \"$SLURM_ARRAY_TASK_ID\" --threads \"${{SLURM_CPUS_PER_TASK:-1}}\"",
+        shell_word(&exe.to_string_lossy()),
+        shell_word(&spec.to_string_lossy()),
+        shell_word(&out.to_string_lossy())
+    );
+    Ok(s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -509,6 +575,50 @@ base = "channel"
             "base = \"no-such-case\"\n[axes]\n\"time.t_end\" = [0.1]\n",
             "no-such-case",
         );
+    }
+
+    #[test]
+    fn the_slurm_array_has_one_task_per_case() {
+        let s = slurm_script(
+            Path::new("/opt/bin/fibersph"),
+            Path::new("/home/a b/grid.toml"),
+            Path::new("/scratch/grid"),
+            6,
+            4,
+            Some("long"),
+            Some("1-02:30:00"),
+        )
+        .unwrap();
+        assert!(s.starts_with("#!/bin/bash\n"));
+        for line in [
+            "#SBATCH --job-name=fibersph-grid",
+            "#SBATCH --array=0-5",
+            "#SBATCH --cpus-per-task=4",
+            "#SBATCH --output=/scratch/grid/slurm-%A_%a.out",
+            "#SBATCH --partition=long",
+            "#SBATCH --time=1-02:30:00",
+            "#SBATCH --requeue",
+            "exec '/opt/bin/fibersph' sweep '/home/a b/grid.toml' --out '/scratch/grid' --only \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\"",
+        ] {
+            assert!(s.lines().any(|l| l == line), "`{line}` not in:\n{s}");
+        }
+        let one = |t: &str| {
+            slurm_script(
+                Path::new("f"),
+                Path::new("s"),
+                Path::new("o"),
+                1,
+                1,
+                None,
+                Some(t),
+            )
+        };
+        assert!(one("04:00:00").is_ok());
+        for bad in ["4:00:00", "04:61:00", "04:00", "x-04:00:00", "-04:00:00"] {
+            let e = one(bad).unwrap_err();
+            assert!(e.contains(bad) && e.contains("HH:MM:SS"), "{e}");
+        }
+        assert_eq!(shell_word("it's"), "'it'\\''s'");
     }
 
     #[test]

@@ -848,6 +848,59 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     assert_eq!(again.status.code(), Some(0), "{err}");
     assert_eq!(err.matches("finished earlier, kept").count(), 4, "{err}");
     assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
+    // The Slurm job array: one task per case, each run here with SLURM_ARRAY_TASK_ID set
+    // (no scheduler needed), then --collect: the same series as the local sweep's, the same
+    // rows but for the wall time.
+    let array = dir.join("array");
+    let emit = bin()
+        .args(["sweep", spec.to_str().unwrap(), "--out", array.to_str().unwrap()])
+        .args(["--emit", "slurm", "--time", "00:10:00", "--threads", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(emit.status.code(), Some(0), "{:?}", emit);
+    let script = std::fs::read_to_string(array.join("sweep.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --array=0-3\n"), "{script}");
+    assert!(script.contains("#SBATCH --time=00:10:00\n"), "{script}");
+    for task in 0..4 {
+        let t = Command::new("bash")
+            .arg(array.join("sweep.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .output()
+            .unwrap();
+        assert_eq!(t.status.code(), Some(0), "task {task}: {t:?}");
+        // A task runs its case only and leaves sweep.csv to --collect.
+        assert!(!array.join("sweep.csv").exists());
+    }
+    let collect = bin()
+        .args(["sweep", spec.to_str().unwrap(), "--out", array.to_str().unwrap()])
+        .arg("--collect")
+        .output()
+        .unwrap();
+    assert_eq!(collect.status.code(), Some(0), "{collect:?}");
+    let collected = std::fs::read_to_string(array.join("sweep.csv")).unwrap();
+    let without_wall = |text: &str| -> Vec<String> {
+        text.lines()
+            .map(|l| {
+                let mut c: Vec<&str> = l.split(',').collect();
+                c.remove(5);
+                c.join(",")
+            })
+            .collect()
+    };
+    assert_eq!(without_wall(&collected), without_wall(&csv));
+    let name = "002-fluid.viscosity=0.008-body_force.g_x=1.0";
+    assert_eq!(
+        std::fs::read(array.join(name).join("series.csv")).unwrap(),
+        std::fs::read(out.join(name).join("series.csv")).unwrap()
+    );
+    let beyond = bin()
+        .args(["sweep", spec.to_str().unwrap(), "--out", array.to_str().unwrap()])
+        .args(["--only", "4"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&beyond.stderr).to_string();
+    assert_eq!(beyond.status.code(), Some(1), "{e}");
+    assert!(e.contains("--only 4") && e.contains("has 4 cases"), "{e}");
     // A case that diverges: the others still run, and the row says so.
     std::fs::remove_dir_all(&out).unwrap();
     let guard = dir.join("guard.toml");
