@@ -622,6 +622,19 @@ base = "channel"
     }
 
     #[test]
+    fn the_example_sweep_validates() {
+        let file = "cases/sweeps/lengths-rigidities.toml";
+        let text = include_str!("../cases/sweeps/lengths-rigidities.toml");
+        let s = Spec::parse(text, file).unwrap();
+        let cases = s.cases(file).unwrap();
+        assert_eq!(cases.len(), 9);
+        let (p, c) = &cases[7];
+        assert_eq!(s.describe(p), "fiber.0.length = 0.08, fiber.0.ei = 0.0028");
+        assert_eq!((c.fiber[0].length, c.fiber[0].ei), (0.08, 2.8e-3));
+        assert_eq!(c.domain.dx, 2e-3);
+    }
+
+    #[test]
     fn csv_cells_with_commas_are_quoted() {
         let s = Spec::parse(
             "base = \"demo\"\n[axes]\n\"fiber.0.center\" = [[0.1, 0.045]]\n",

@@ -853,7 +853,12 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     // rows but for the wall time.
     let array = dir.join("array");
     let emit = bin()
-        .args(["sweep", spec.to_str().unwrap(), "--out", array.to_str().unwrap()])
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            array.to_str().unwrap(),
+        ])
         .args(["--emit", "slurm", "--time", "00:10:00", "--threads", "1"])
         .output()
         .unwrap();
@@ -872,7 +877,12 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
         assert!(!array.join("sweep.csv").exists());
     }
     let collect = bin()
-        .args(["sweep", spec.to_str().unwrap(), "--out", array.to_str().unwrap()])
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            array.to_str().unwrap(),
+        ])
         .arg("--collect")
         .output()
         .unwrap();
@@ -894,7 +904,12 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
         std::fs::read(out.join(name).join("series.csv")).unwrap()
     );
     let beyond = bin()
-        .args(["sweep", spec.to_str().unwrap(), "--out", array.to_str().unwrap()])
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            array.to_str().unwrap(),
+        ])
         .args(["--only", "4"])
         .output()
         .unwrap();
