@@ -309,11 +309,19 @@ pub struct Row {
     /// The drag fit D = αU^β over the run (finished fiber cases; `fibersph analyze`'s fit).
     pub alpha: Option<f64>,
     pub beta: Option<f64>,
+    /// The bending modes in order, each with the u_mean at its start, e.g.
+    /// `straight@0.00;u-shape@0.40` (finished fiber cases; empty otherwise).
+    pub modes: String,
+    /// The Cauchy number ρ U² L³ / EI of the first fiber at the u_mean reached [-] (fiber
+    /// cases with EI > 0).
+    pub cauchy: Option<f64>,
 }
 
-/// Reads the row of the case in `dir` ([`Row`]); a finished case with a fiber is analysed
-/// (`fibersph analyze`: `summary.json` and `figures/` in its directory) for the drag fit.
-pub fn row_of(index: usize, dir: &Path, has_fiber: bool) -> Row {
+/// Reads the row of `case`'s run in `dir` ([`Row`]); a finished case with a fiber is
+/// analysed (`fibersph analyze`: `summary.json` and `figures/` in its directory) for the
+/// drag fit and the modes.
+pub fn row_of(index: usize, dir: &Path, case: &Case) -> Row {
+    let has_fiber = !case.fiber.is_empty();
     let run: Option<serde_json::Value> = std::fs::read_to_string(dir.join("run.json"))
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
@@ -332,15 +340,24 @@ pub fn row_of(index: usize, dir: &Path, has_fiber: bool) -> Row {
             u_mean = us.last().copied().unwrap_or(f64::NAN);
         }
     }
-    let (mut alpha, mut beta) = (None, None);
+    let (mut alpha, mut beta, mut modes) = (None, None, String::new());
     if has_fiber && status == "finished" {
-        let fit = crate::analysis::analyze(dir, &Default::default())
-            .ok()
-            .and_then(|r| r.drag.and_then(|d| d.fit));
-        if let Some(f) = fit {
-            (alpha, beta) = (Some(f.alpha), Some(f.beta));
+        if let Ok(r) = crate::analysis::analyze(dir, &Default::default()) {
+            if let Some(f) = r.drag.as_ref().and_then(|d| d.fit.as_ref()) {
+                (alpha, beta) = (Some(f.alpha), Some(f.beta));
+            }
+            modes = r
+                .modes
+                .iter()
+                .map(|m| format!("{}@{:.2}", m.mode.name(), m.u_start))
+                .collect::<Vec<_>>()
+                .join(";");
         }
     }
+    let cauchy = case.fiber.first().and_then(|f| {
+        let ca = case.fluid.density * u_mean * u_mean * f.length.powi(3) / f.ei;
+        (f.ei > 0.0 && ca.is_finite()).then_some(ca)
+    });
     Row {
         index,
         dir: dir.to_path_buf(),
@@ -350,6 +367,8 @@ pub fn row_of(index: usize, dir: &Path, has_fiber: bool) -> Row {
         u_mean,
         alpha,
         beta,
+        modes,
+        cauchy,
     }
 }
 
@@ -359,7 +378,7 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
     for a in &spec.axes {
         let _ = write!(s, ",{}", csv_cell(&a.key));
     }
-    s.push_str(",status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta\n");
+    s.push_str(",status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta,modes,cauchy [-]\n");
     let num = |v: f64| {
         if v.is_finite() {
             format!("{v:.6e}")
@@ -376,14 +395,16 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
         let dir = r.dir.file_name().map(|d| d.to_string_lossy().to_string());
         let _ = writeln!(
             s,
-            ",{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{},{}",
             r.status,
             csv_cell(&dir.unwrap_or_default()),
             num(r.wall_s),
             num(r.t),
             num(r.u_mean),
             opt(r.alpha),
-            opt(r.beta)
+            opt(r.beta),
+            csv_cell(&r.modes),
+            opt(r.cauchy)
         );
     }
     s
@@ -652,16 +673,18 @@ base = "channel"
             u_mean: f64::NAN,
             alpha: None,
             beta: None,
+            modes: String::new(),
+            cauchy: None,
         };
         let text = csv_text(&s, &p, &[row]);
         let mut lines = text.lines();
         assert_eq!(
             lines.next().unwrap(),
-            "index,fiber.0.center,status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta"
+            "index,fiber.0.center,status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta,modes,cauchy [-]"
         );
         assert_eq!(
             lines.next().unwrap(),
-            "0,\"[0.1, 0.045]\",not started,000,,,,,"
+            "0,\"[0.1, 0.045]\",not started,000,,,,,,,"
         );
     }
 }

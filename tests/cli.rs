@@ -956,5 +956,25 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     );
     assert!(err.contains("fluid.viscosity"), "{err}");
     assert!(!out.exists(), "a refused sweep created {}", out.display());
+    // A fiber case: its row has the modes (from `fibersph analyze`) and the Cauchy number
+    // ρ U² L³ / EI at the u_mean reached.
+    let fiber = dir.join("fiber.toml");
+    std::fs::write(
+        &fiber,
+        "base = \"paper-flex-3.3\"\n[set]\n\"domain.dx\" = 5e-3\n\"fiber.0.length\" = 0.035\n\
+         \"time.t_end\" = 0.01\n\"output.vtk_every\" = 0\n[axes]\n\"fiber.0.ei\" = [2.8e-3]\n",
+    )
+    .unwrap();
+    let f = run(&fiber);
+    assert_eq!(f.status.code(), Some(0), "{f:?}");
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let col = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+    assert_eq!(col("modes"), "straight@0.00", "{csv}");
+    let u: f64 = col("u_mean [m/s]").parse().unwrap();
+    let ca: f64 = col("cauchy [-]").parse().unwrap();
+    let expect = 1000.0 * u * u * 0.035f64.powi(3) / 2.8e-3;
+    assert!((ca / expect - 1.0).abs() < 1e-5, "Ca {ca} against {expect}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
