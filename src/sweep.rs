@@ -9,6 +9,9 @@
 //! [axes]                      # the grid: every combination, the first axis slowest
 //! "fiber.0.ei" = [1.4e-3, 2.8e-3]
 //! "body_force.g_x" = { from = 1.0, to = 4.0, count = 3, scale = "log" }
+//! [reconfiguration]           # optional: columns at chosen flow velocities
+//! velocities = [0.5, 1.0]     # u_mean [m/s]
+//! rigid_cd = 2.0              # C_D of the rigid fiber, for R (optional)
 //! ```
 //!
 //! An axis is a list of values (numbers, strings, booleans, arrays: anything a `--set` takes)
@@ -27,6 +30,16 @@ pub struct Axis {
     pub values: Vec<toml::Value>,
 }
 
+/// The `[reconfiguration]` section: at each u_mean U of `velocities` [m/s] `sweep.csv` gives
+/// the fiber's smoothed drag D (Eq. 26), the Cauchy number Ca = ρU²L³/EI and, with
+/// `rigid_cd`, the reconfiguration number R = D / (½ρU²L C_D,rigid) (Alben, Shelley & Zhang
+/// 2002; Gosselin et al. 2010: R ∝ Ca^(V/2) with V the Vogel exponent).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reconfiguration {
+    pub velocities: Vec<f64>,
+    pub rigid_cd: Option<f64>,
+}
+
 /// A sweep spec ([module docs](self)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spec {
@@ -36,6 +49,8 @@ pub struct Spec {
     pub set: Vec<String>,
     /// The axes in the spec's order (the first varies slowest).
     pub axes: Vec<Axis>,
+    /// The columns at chosen velocities, if asked for.
+    pub reconfiguration: Option<Reconfiguration>,
 }
 
 /// Why a spec was refused; every variant names the spec file.
@@ -77,9 +92,9 @@ impl Spec {
             .parse()
             .map_err(|e: toml::de::Error| fail(e.to_string()))?;
         for key in table.keys() {
-            if !["base", "set", "axes"].contains(&key.as_str()) {
+            if !["base", "set", "axes", "reconfiguration"].contains(&key.as_str()) {
                 return Err(fail(format!(
-                    "unknown key `{key}` (allowed: base, [set], [axes])"
+                    "unknown key `{key}` (allowed: base, [set], [axes], [reconfiguration])"
                 )));
             }
         }
@@ -136,7 +151,19 @@ impl Spec {
                 "[axes] has no axis: a sweep needs at least one".into(),
             ));
         }
-        Ok(Spec { base, set, axes })
+        let reconfiguration = match table.get("reconfiguration") {
+            None => None,
+            Some(_) => {
+                let r = section("reconfiguration")?;
+                Some(reconfiguration(&r).map_err(|m| fail(format!("[reconfiguration]: {m}")))?)
+            }
+        };
+        Ok(Spec {
+            base,
+            set,
+            axes,
+            reconfiguration,
+        })
     }
 
     /// Reads the spec file `path`.
@@ -242,6 +269,40 @@ impl Spec {
     }
 }
 
+/// The `[reconfiguration]` section ([`Reconfiguration`]).
+fn reconfiguration(t: &toml::Table) -> Result<Reconfiguration, String> {
+    for k in t.keys() {
+        if !["velocities", "rigid_cd"].contains(&k.as_str()) {
+            return Err(format!("unknown key `{k}` (allowed: velocities, rigid_cd)"));
+        }
+    }
+    let positive = |v: &toml::Value| match v {
+        toml::Value::Float(f) if *f > 0.0 && f.is_finite() => Some(*f),
+        toml::Value::Integer(i) if *i > 0 => Some(*i as f64),
+        _ => None,
+    };
+    let velocities = match t.get("velocities") {
+        Some(toml::Value::Array(vs)) if !vs.is_empty() => vs
+            .iter()
+            .map(|v| positive(v).ok_or(format!("velocities: {v} is not a positive speed [m/s]")))
+            .collect::<Result<Vec<f64>, String>>()?,
+        Some(v) => {
+            return Err(format!(
+                "velocities = {v}: a non-empty list of speeds [m/s]"
+            ))
+        }
+        None => return Err("velocities missing: the u_mean [m/s] of the columns".into()),
+    };
+    let rigid_cd = match t.get("rigid_cd") {
+        None => None,
+        Some(v) => Some(positive(v).ok_or(format!("rigid_cd = {v}: must be positive"))?),
+    };
+    Ok(Reconfiguration {
+        velocities,
+        rigid_cd,
+    })
+}
+
 /// The values of a range table `{ from, to, count, scale }`.
 fn range_values(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
     for k in t.keys() {
@@ -315,13 +376,28 @@ pub struct Row {
     /// The Cauchy number ρ U² L³ / EI of the first fiber at the u_mean reached [-] (fiber
     /// cases with EI > 0).
     pub cauchy: Option<f64>,
+    /// At each velocity of the spec's `[reconfiguration]`: the smoothed drag [N/m] where
+    /// u_mean first reaches it (None if it never did), Ca and R there.
+    pub at: Vec<AtVelocity>,
+}
+
+/// A case at one velocity U of `[reconfiguration]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AtVelocity {
+    /// The smoothed fiber drag (Eq. 26) at the first sample with u_mean ≥ U [N/m].
+    pub drag: Option<f64>,
+    /// ρU²L³/EI [-].
+    pub cauchy: Option<f64>,
+    /// D / (½ρU²L C_D,rigid) [-].
+    pub r: Option<f64>,
 }
 
 /// Reads the row of `case`'s run in `dir` ([`Row`]); a finished case with a fiber is
 /// analysed (`fibersph analyze`: `summary.json` and `figures/` in its directory) for the
 /// drag fit and the modes.
-pub fn row_of(index: usize, dir: &Path, case: &Case) -> Row {
+pub fn row_of(spec: &Spec, index: usize, dir: &Path, case: &Case) -> Row {
     let has_fiber = !case.fiber.is_empty();
+    let mut u_col = Vec::new();
     let run: Option<serde_json::Value> = std::fs::read_to_string(dir.join("run.json"))
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
@@ -338,11 +414,14 @@ pub fn row_of(index: usize, dir: &Path, case: &Case) -> Row {
         if let (Ok(ts), Ok(us)) = (series.col("t"), series.col("u_mean")) {
             t = ts.last().copied().unwrap_or(f64::NAN);
             u_mean = us.last().copied().unwrap_or(f64::NAN);
+            u_col = us.to_vec();
         }
     }
     let (mut alpha, mut beta, mut modes) = (None, None, String::new());
+    let mut smoothed = Vec::new();
     if has_fiber && status == "finished" {
         if let Ok(r) = crate::analysis::analyze(dir, &Default::default()) {
+            smoothed = r.drag_smoothed.clone();
             if let Some(f) = r.drag.as_ref().and_then(|d| d.fit.as_ref()) {
                 (alpha, beta) = (Some(f.alpha), Some(f.beta));
             }
@@ -354,10 +433,36 @@ pub fn row_of(index: usize, dir: &Path, case: &Case) -> Row {
                 .join(";");
         }
     }
-    let cauchy = case.fiber.first().and_then(|f| {
-        let ca = case.fluid.density * u_mean * u_mean * f.length.powi(3) / f.ei;
-        (f.ei > 0.0 && ca.is_finite()).then_some(ca)
-    });
+    let rho = case.fluid.density;
+    let cauchy_at = |u: f64| {
+        case.fiber.first().and_then(|f| {
+            let ca = rho * u * u * f.length.powi(3) / f.ei;
+            (f.ei > 0.0 && ca.is_finite()).then_some(ca)
+        })
+    };
+    let cauchy = cauchy_at(u_mean);
+    let rigid_cd = spec.reconfiguration.as_ref().and_then(|r| r.rigid_cd);
+    let at = spec
+        .reconfiguration
+        .as_ref()
+        .map_or(&[][..], |r| &r.velocities[..])
+        .iter()
+        .map(|&u| {
+            let drag = u_col
+                .iter()
+                .position(|&v| v >= u)
+                .and_then(|i| smoothed.get(i).copied());
+            let r = match (drag, rigid_cd, case.fiber.first()) {
+                (Some(d), Some(cd), Some(f)) => Some(d / (0.5 * rho * u * u * f.length * cd)),
+                _ => None,
+            };
+            AtVelocity {
+                drag,
+                cauchy: cauchy_at(u),
+                r,
+            }
+        })
+        .collect();
     Row {
         index,
         dir: dir.to_path_buf(),
@@ -369,6 +474,7 @@ pub fn row_of(index: usize, dir: &Path, case: &Case) -> Row {
         beta,
         modes,
         cauchy,
+        at,
     }
 }
 
@@ -378,7 +484,20 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
     for a in &spec.axes {
         let _ = write!(s, ",{}", csv_cell(&a.key));
     }
-    s.push_str(",status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta,modes,cauchy [-]\n");
+    s.push_str(",status,dir,wall_s [s],t [s],u_mean [m/s],alpha,beta,modes,cauchy [-]");
+    let with_r = spec
+        .reconfiguration
+        .as_ref()
+        .is_some_and(|c| c.rigid_cd.is_some());
+    if let Some(r) = &spec.reconfiguration {
+        for u in &r.velocities {
+            let _ = write!(s, ",drag@{u} [N/m],cauchy@{u} [-]");
+            if with_r {
+                let _ = write!(s, ",R@{u} [-]");
+            }
+        }
+    }
+    s.push('\n');
     let num = |v: f64| {
         if v.is_finite() {
             format!("{v:.6e}")
@@ -393,7 +512,7 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
             let _ = write!(s, ",{}", csv_cell(&value_text(v)));
         }
         let dir = r.dir.file_name().map(|d| d.to_string_lossy().to_string());
-        let _ = writeln!(
+        let _ = write!(
             s,
             ",{},{},{},{},{},{},{},{},{}",
             r.status,
@@ -406,6 +525,13 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
             csv_cell(&r.modes),
             opt(r.cauchy)
         );
+        for a in &r.at {
+            let _ = write!(s, ",{},{}", opt(a.drag), opt(a.cauchy));
+            if with_r {
+                let _ = write!(s, ",{}", opt(a.r));
+            }
+        }
+        s.push('\n');
     }
     s
 }
@@ -596,6 +722,28 @@ base = "channel"
             "base = \"no-such-case\"\n[axes]\n\"time.t_end\" = [0.1]\n",
             "no-such-case",
         );
+        let axes = "base = \"channel\"\n[axes]\n\"time.t_end\" = [0.1]\n";
+        refused(&format!("{axes}[reconfiguration]\n"), "velocities missing");
+        refused(
+            &format!("{axes}[reconfiguration]\nvelocities = [0.5, -1.0]\n"),
+            "[reconfiguration]: velocities: -1.0 is not a positive speed",
+        );
+        refused(
+            &format!("{axes}[reconfiguration]\nvelocities = [0.5]\nrigid_cd = 0\n"),
+            "rigid_cd = 0: must be positive",
+        );
+        let ok = Spec::parse(
+            &format!("{axes}[reconfiguration]\nvelocities = [0.5, 1]\nrigid_cd = 2\n"),
+            "s.toml",
+        )
+        .unwrap();
+        assert_eq!(
+            ok.reconfiguration,
+            Some(Reconfiguration {
+                velocities: vec![0.5, 1.0],
+                rigid_cd: Some(2.0)
+            })
+        );
     }
 
     #[test]
@@ -675,6 +823,7 @@ base = "channel"
             beta: None,
             modes: String::new(),
             cauchy: None,
+            at: Vec::new(),
         };
         let text = csv_text(&s, &p, &[row]);
         let mut lines = text.lines();

@@ -962,7 +962,8 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     std::fs::write(
         &fiber,
         "base = \"paper-flex-3.3\"\n[set]\n\"domain.dx\" = 5e-3\n\"fiber.0.length\" = 0.035\n\
-         \"time.t_end\" = 0.01\n\"output.vtk_every\" = 0\n[axes]\n\"fiber.0.ei\" = [2.8e-3]\n",
+         \"time.t_end\" = 0.01\n\"output.vtk_every\" = 0\n[axes]\n\"fiber.0.ei\" = [2.8e-3]\n\
+         [reconfiguration]\nvelocities = [0.005, 1.0]\nrigid_cd = 2.0\n",
     )
     .unwrap();
     let f = run(&fiber);
@@ -976,5 +977,16 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     let ca: f64 = col("cauchy [-]").parse().unwrap();
     let expect = 1000.0 * u * u * 0.035f64.powi(3) / 2.8e-3;
     assert!((ca / expect - 1.0).abs() < 1e-5, "Ca {ca} against {expect}");
+    // At U = 5 mm/s (reached): the drag there, Ca and R = D / (½ρU²L C_D); 1 m/s is not
+    // reached: no drag, no R, Ca still defined.
+    let d: f64 = col("drag@0.005 [N/m]").parse().unwrap();
+    assert!(d > 0.0, "{csv}");
+    let ca: f64 = col("cauchy@0.005 [-]").parse().unwrap();
+    assert!((ca / (1000.0 * 0.005f64.powi(2) * 0.035f64.powi(3) / 2.8e-3) - 1.0).abs() < 1e-5);
+    let r: f64 = col("R@0.005 [-]").parse().unwrap();
+    let expect = d / (0.5 * 1000.0 * 0.005f64.powi(2) * 0.035 * 2.0);
+    assert!((r / expect - 1.0).abs() < 1e-5, "R {r} against {expect}");
+    assert_eq!((col("drag@1 [N/m]"), col("R@1 [-]")), ("", ""), "{csv}");
+    assert!(!col("cauchy@1 [-]").is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
 }

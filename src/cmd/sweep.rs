@@ -194,7 +194,7 @@ fn collect(
     let rows: Vec<_> = cases
         .iter()
         .zip(dirs)
-        .map(|((p, case), (_, dir))| sweep::row_of(p.index, dir, case))
+        .map(|((p, case), (_, dir))| sweep::row_of(spec, p.index, dir, case))
         .collect();
     let csv = out.join("sweep.csv");
     std::fs::write(&csv, sweep::csv_text(spec, &points, &rows))?;
