@@ -338,19 +338,15 @@ fn range_values(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
     }
     Ok((0..count)
         .map(|k| {
-            let s = if count == 1 {
-                0.0
-            } else {
-                k as f64 / (count - 1) as f64
-            };
-            let v = if k + 1 == count {
+            // The last value is `to` exactly (a single one is `from`).
+            let s = k as f64 / (count - 1).max(1) as f64;
+            toml::Value::Float(if count > 1 && k + 1 == count {
                 to
             } else if log {
                 from * (to / from).powf(s)
             } else {
                 from + (to - from) * s
-            };
-            toml::Value::Float(if count == 1 { from } else { v })
+            })
         })
         .collect())
 }
@@ -677,6 +673,12 @@ base = "channel"
             .map(|v| v.as_float().unwrap())
             .collect();
         assert!((v[1] - 0.2).abs() < 1e-15 && v[2] == 0.3, "{v:?}");
+        let one = Spec::parse(
+            "base = \"channel\"\n[axes]\n\"time.t_end\" = { from = 0.3, to = 0.5, count = 1 }\n",
+            "s.toml",
+        )
+        .unwrap();
+        assert_eq!(one.axes[0].values, vec![toml::Value::Float(0.3)]);
     }
 
     #[test]
