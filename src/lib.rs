@@ -22,6 +22,7 @@
 //! | Eqs. (26)–(28) drag smoothing, fits, conversion; modes; figures | [`analysis`] |
 //! | the paper's study (`fibersph paper`) | [`paper`] |
 //! | studies of several runs: keep, resume, side by side | [`study`] |
+//! | parameter sweeps (`fibersph sweep`), their Slurm job array | [`sweep`] |
 //! | the exact start-up channel flow (`fibersph validate channel`) | [`validate::channel`] |
 //! | the added mass of a plate across the channel (`fibersph validate added-mass`) | [`validate::added_mass`] |
 //!
