@@ -396,6 +396,14 @@ pub struct Fluid {
     /// Default false (the paper's scheme).
     #[serde(default)]
     pub volume_correction: bool,
+    /// With `volume_correction` and a `shifting_band`: instead of the whole fluid's volume,
+    /// hold the mean density of the fluid in the band (where the shift acts) at that of the
+    /// fluid outside it, so that the band's rows slide while the rest keeps the paper's
+    /// scheme, its mean-density drift included (the drift that the whole-fluid correction
+    /// removes takes 58 % off a fiber's drag after 50 ms; docs/fluid-fidelity.md) [-].
+    /// Default false.
+    #[serde(default)]
+    pub volume_correction_in_band: bool,
 }
 
 /// Solid walls at y = 0 and y = height.
@@ -685,6 +693,7 @@ impl Default for Fluid {
             shifting_band: 0.0,
             pressure_offset: 0.0,
             volume_correction: false,
+            volume_correction_in_band: false,
         }
     }
 }
@@ -1062,6 +1071,14 @@ impl Case {
                 "fluid.volume_correction",
                 f.volume_correction,
                 "allowed only with walls.model = \"mirror\" (built and measured with mirror walls only)",
+            ));
+        }
+        if f.volume_correction_in_band && !(f.volume_correction && f.shifting_band > 0.0) {
+            return Err(c.fail(
+                "fluid.volume_correction_in_band",
+                f.volume_correction_in_band,
+                "allowed only with fluid.volume_correction = true and fluid.shifting_band > 0 \
+                 (it holds the band's mean density at the rest's)",
             ));
         }
         Ok(())
@@ -1808,6 +1825,20 @@ mod tests {
         let e = parse(text, "channel", &["fluid.shifting_band=0.046".into()]).unwrap_err();
         assert_eq!(e.key(), Some("fluid.shifting_band"), "{e}");
         assert!(e.to_string().contains("0.045"), "{e}");
+        // The correction in the band needs the correction and a band.
+        let band = |extra: &[&str]| {
+            let mut o: Vec<String> = vec!["fluid.volume_correction_in_band=true".into()];
+            o.extend(extra.iter().map(|s| s.to_string()));
+            parse(text, "channel", &o)
+        };
+        for extra in [
+            &["fluid.volume_correction=true"][..],
+            &["fluid.shifting_band=5e-3"][..],
+        ] {
+            let e = band(extra).unwrap_err();
+            assert_eq!(e.key(), Some("fluid.volume_correction_in_band"), "{e}");
+        }
+        assert!(band(&["fluid.volume_correction=true", "fluid.shifting_band=5e-3"]).is_ok());
         let cant = builtin("cantilever").unwrap();
         let c = parse(
             cant,

@@ -670,7 +670,9 @@ impl Simulation {
         self.density_pass(0.5 * dt);
         lap(&mut t0, &mut self.times.density);
         integrate::advance_density(&mut self.particles, &self.density_rates, dt, rho0, c2, p0);
-        if self.case.fluid.volume_correction {
+        if self.case.fluid.volume_correction_in_band {
+            self.correct_band_volume();
+        } else if self.case.fluid.volume_correction {
             self.correct_volume();
         }
         // 3. Walls and accelerations a^{n+1} at (x^{n+1}, ρ^{n+1}, v*, t^{n+1}).
@@ -750,6 +752,51 @@ impl Simulation {
                     por2[i] = pp[i] * irho[i] * irho[i];
                 }
             });
+    }
+
+    /// Rescales the densities of the fluid particles in the shifting's wall band
+    /// (`fluid.shifting_band`, where the band factor is above zero) by one factor, so that
+    /// their mean specific volume 1/ρ equals that of the fluid outside the band, and updates
+    /// their pressures (Eq. 11) (case key `fluid.volume_correction_in_band`). The band's rows
+    /// then slide as under [`Simulation::correct_volume`], while the fluid outside the band,
+    /// a fiber's neighbourhood, is left as the paper's scheme has it. Serial, in storage
+    /// order (the same on any number of threads); nothing if either part is empty.
+    fn correct_band_volume(&mut self) {
+        let band = self.case.fluid.shifting_band;
+        let (h, height) = (self.case.h(), self.case.domain.height);
+        let in_band =
+            |y: f64| crate::fluid::shifting::band_factor(band, h, y.min(height - y)) > 0.0;
+        let (rho0, c2, p0) = (self.model.rho0, self.model.c2, self.model.p0);
+        let p = &mut self.particles;
+        let (mut v_band, mut n_band, mut v_rest, mut n_rest) = (0.0, 0usize, 0.0, 0usize);
+        for i in 0..p.len() {
+            if p.kind[i] != Kind::Fluid {
+                continue;
+            }
+            if in_band(p.y[i]) {
+                v_band += 1.0 / p.rho[i];
+                n_band += 1;
+            } else {
+                v_rest += 1.0 / p.rho[i];
+                n_rest += 1;
+            }
+        }
+        if n_band == 0 || n_rest == 0 {
+            return;
+        }
+        let k = (v_band / n_band as f64) / (v_rest / n_rest as f64);
+        // A diverged particle (NaN) is left to the guards.
+        if !k.is_finite() {
+            return;
+        }
+        for i in 0..p.len() {
+            if p.kind[i] == Kind::Fluid && in_band(p.y[i]) {
+                p.rho[i] *= k;
+                p.p[i] = eos::pressure(p.rho[i], rho0, c2, p0);
+                p.inv_rho[i] = 1.0 / p.rho[i];
+                p.p_over_rho2[i] = p.p[i] * p.inv_rho[i] * p.inv_rho[i];
+            }
+        }
     }
 
     /// Σ m/ρ over the SPH particles (fluid and fiber) [m² per m of depth], summed over fixed

@@ -22,6 +22,7 @@ const KEYS: &[&str] = &[
     "fluid.shifting_band",
     "fluid.pressure_offset",
     "fluid.volume_correction",
+    "fluid.volume_correction_in_band",
     "walls.model",
     "walls.allow_sliding",
     "walls.rows",

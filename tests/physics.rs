@@ -545,6 +545,25 @@ fn channel_rows_slide_with_background_pressure_and_volume_correction() {
         band.iter().all(|&e| e < 0.04),
         "both options in a wall band: profile RMS {band:?}"
     );
+    // The same with the volume correction held to the band too
+    // (`fluid.volume_correction_in_band`: the band's mean density at the rest's): reached
+    // 2.56 / 2.80 %; tolerance 4 %. (Without any correction this band leaves the rows
+    // locked: 3.03 / 10.33 %.)
+    let in_band = run_with(
+        "in-band",
+        &[
+            "fluid.background_pressure=4e7",
+            vc,
+            "fluid.volume_correction_in_band=true",
+            "fluid.shifting_band=5e-3",
+            "domain.height=0.03",
+            "output.profile_bins=15",
+        ],
+    );
+    assert!(
+        in_band.iter().all(|&e| e < 0.04),
+        "the correction in the band: profile RMS {in_band:?}"
+    );
     for (tag, option) in [("pb", pb), ("vc", vc)] {
         let one = run_with(tag, &[option]);
         assert!(
