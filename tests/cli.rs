@@ -852,13 +852,17 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     // (no scheduler needed), then --collect: the same series as the local sweep's, the same
     // rows but for the wall time.
     let array = dir.join("array");
-    let emit = bin()
-        .args([
+    let on_array = || {
+        let mut c = bin();
+        c.args([
             "sweep",
             spec.to_str().unwrap(),
             "--out",
             array.to_str().unwrap(),
-        ])
+        ]);
+        c
+    };
+    let emit = on_array()
         .args(["--emit", "slurm", "--time", "00:10:00", "--threads", "1"])
         .output()
         .unwrap();
@@ -876,16 +880,7 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
         // A task runs its case only and leaves sweep.csv to --collect.
         assert!(!array.join("sweep.csv").exists());
     }
-    let collect = bin()
-        .args([
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            array.to_str().unwrap(),
-        ])
-        .arg("--collect")
-        .output()
-        .unwrap();
+    let collect = on_array().arg("--collect").output().unwrap();
     assert_eq!(collect.status.code(), Some(0), "{collect:?}");
     let collected = std::fs::read_to_string(array.join("sweep.csv")).unwrap();
     let without_wall = |text: &str| -> Vec<String> {
@@ -903,16 +898,7 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
         std::fs::read(array.join(name).join("series.csv")).unwrap(),
         std::fs::read(out.join(name).join("series.csv")).unwrap()
     );
-    let beyond = bin()
-        .args([
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            array.to_str().unwrap(),
-        ])
-        .args(["--only", "4"])
-        .output()
-        .unwrap();
+    let beyond = on_array().args(["--only", "4"]).output().unwrap();
     let e = String::from_utf8_lossy(&beyond.stderr).to_string();
     assert_eq!(beyond.status.code(), Some(1), "{e}");
     assert!(e.contains("--only 4") && e.contains("has 4 cases"), "{e}");
