@@ -12,6 +12,7 @@
 //! [reconfiguration]           # optional: columns at chosen flow velocities
 //! velocities = [0.5, 1.0]     # u_mean [m/s]
 //! rigid_cd = 2.0              # C_D of the rigid fiber, for R (optional)
+//! fit_from_cauchy = 1.0       # the Vogel fit over the points with Ca at least this
 //! ```
 //!
 //! An axis is a list of values (numbers, strings, booleans, arrays: anything a `--set` takes)
@@ -38,6 +39,9 @@ pub struct Axis {
 pub struct Reconfiguration {
     pub velocities: Vec<f64>,
     pub rigid_cd: Option<f64>,
+    /// The Vogel exponent is fitted over the points with Ca ≥ this [-] (default 1: the
+    /// reconfiguration regime; below it a fiber bends little and R ≈ 1).
+    pub fit_from_cauchy: f64,
 }
 
 /// A sweep spec ([module docs](self)).
@@ -272,8 +276,10 @@ impl Spec {
 /// The `[reconfiguration]` section ([`Reconfiguration`]).
 fn reconfiguration(t: &toml::Table) -> Result<Reconfiguration, String> {
     for k in t.keys() {
-        if !["velocities", "rigid_cd"].contains(&k.as_str()) {
-            return Err(format!("unknown key `{k}` (allowed: velocities, rigid_cd)"));
+        if !["velocities", "rigid_cd", "fit_from_cauchy"].contains(&k.as_str()) {
+            return Err(format!(
+                "unknown key `{k}` (allowed: velocities, rigid_cd, fit_from_cauchy)"
+            ));
         }
     }
     let positive = |v: &toml::Value| match v {
@@ -297,9 +303,16 @@ fn reconfiguration(t: &toml::Table) -> Result<Reconfiguration, String> {
         None => None,
         Some(v) => Some(positive(v).ok_or(format!("rigid_cd = {v}: must be positive"))?),
     };
+    let fit_from_cauchy = match t.get("fit_from_cauchy") {
+        None => 1.0,
+        Some(v) => positive(v).ok_or(format!(
+            "fit_from_cauchy = {v}: must be a positive Cauchy number [-]"
+        ))?,
+    };
     Ok(Reconfiguration {
         velocities,
         rigid_cd,
+        fit_from_cauchy,
     })
 }
 
@@ -384,6 +397,8 @@ pub struct AtVelocity {
     pub drag: Option<f64>,
     /// ρU²L³/EI [-].
     pub cauchy: Option<f64>,
+    /// The drag coefficient D / (½ρU²L) [-].
+    pub cd: Option<f64>,
     /// D / (½ρU²L C_D,rigid) [-].
     pub r: Option<f64>,
 }
@@ -448,13 +463,15 @@ pub fn row_of(spec: &Spec, index: usize, dir: &Path, case: &Case) -> Row {
                 .iter()
                 .position(|&v| v >= u)
                 .and_then(|i| smoothed.get(i).copied());
-            let r = match (drag, rigid_cd, case.fiber.first()) {
-                (Some(d), Some(cd), Some(f)) => Some(d / (0.5 * rho * u * u * f.length * cd)),
+            let cd = match (drag, case.fiber.first()) {
+                (Some(d), Some(f)) => Some(d / (0.5 * rho * u * u * f.length)),
                 _ => None,
             };
+            let r = cd.zip(rigid_cd).map(|(cd, rigid)| cd / rigid);
             AtVelocity {
                 drag,
                 cauchy: cauchy_at(u),
+                cd,
                 r,
             }
         })
@@ -487,7 +504,7 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
         .is_some_and(|c| c.rigid_cd.is_some());
     if let Some(r) = &spec.reconfiguration {
         for u in &r.velocities {
-            let _ = write!(s, ",drag@{u} [N/m],cauchy@{u} [-]");
+            let _ = write!(s, ",drag@{u} [N/m],cauchy@{u} [-],cd@{u} [-]");
             if with_r {
                 let _ = write!(s, ",R@{u} [-]");
             }
@@ -522,7 +539,7 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
             opt(r.cauchy)
         );
         for a in &r.at {
-            let _ = write!(s, ",{},{}", opt(a.drag), opt(a.cauchy));
+            let _ = write!(s, ",{},{},{}", opt(a.drag), opt(a.cauchy), opt(a.cd));
             if with_r {
                 let _ = write!(s, ",{}", opt(a.r));
             }
@@ -530,6 +547,208 @@ pub fn csv_text(spec: &Spec, points: &[Point], rows: &[Row]) -> String {
         s.push('\n');
     }
     s
+}
+
+/// The Vogel exponent of a sweep: the least-squares line through ln y = ln k + s ln Ca over
+/// its reconfiguration points with Ca ≥ `from_cauchy`, y = R (with `rigid_cd`) or C_D
+/// (without; the same slope). R ∝ Ca^(V/2), so V = 2s (Gosselin et al. 2010; Alben et al.
+/// 2002 predict s = −1/3 at large Ca, V = −2/3: D ∝ U^(4/3)).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct VogelFit {
+    /// "R" or "C_D".
+    pub quantity: &'static str,
+    /// s [-].
+    pub slope: f64,
+    /// V = 2s [-].
+    pub vogel: f64,
+    /// k [-].
+    pub prefactor: f64,
+    /// Standard error of s [-].
+    pub slope_se: f64,
+    pub r2: f64,
+    /// Points used, and their Ca range [-].
+    pub n: usize,
+    pub cauchy_min: f64,
+    pub cauchy_max: f64,
+    pub from_cauchy: f64,
+}
+
+/// What [`figures`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figures {
+    /// The stems written into the figures directory (`.svg`, `.png`, `.csv` each).
+    pub written: Vec<String>,
+    /// The Vogel fit (also `reconfiguration.json`), where three or more points reach the
+    /// fit's Ca.
+    pub vogel: Option<VogelFit>,
+}
+
+/// A stem for an axis key: `beta-fiber.0.ei`.
+fn stem_of(key: &str) -> String {
+    key.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The sweep's figures, into `dir` (created):
+/// - `reconfiguration`: R (or C_D without `rigid_cd`) against Ca on log axes, a series per
+///   velocity of `[reconfiguration]`, with the fitted power law (the Vogel exponent, also in
+///   `reconfiguration.json`) and Alben et al.'s Ca^(−1/3) through the fit's middle;
+/// - `beta-<axis>` for each numeric axis: the drag exponent β of the finished fiber cases
+///   against that axis, one line per combination of the other axes' values.
+///
+/// A figure with nothing to show is not written.
+pub fn figures(spec: &Spec, points: &[Point], rows: &[Row], dir: &Path) -> Result<Figures, String> {
+    use crate::analysis::plot::{Figure, Series, Style};
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut written = Vec::new();
+    let mut vogel = None;
+    if let Some(rc) = &spec.reconfiguration {
+        let with_r = rc.rigid_cd.is_some();
+        let (quantity, label) = if with_r {
+            ("R", "R = D / (½ρU²L C_D,rigid) [-]")
+        } else {
+            ("C_D", "C_D = D / (½ρU²L) [-]")
+        };
+        let per_u: Vec<(f64, Vec<(f64, f64)>)> = rc
+            .velocities
+            .iter()
+            .enumerate()
+            .map(|(k, &u)| {
+                let pts = rows
+                    .iter()
+                    .filter_map(|r| {
+                        let a = r.at.get(k)?;
+                        Some((a.cauchy?, if with_r { a.r? } else { a.cd? }))
+                    })
+                    .collect();
+                (u, pts)
+            })
+            .collect();
+        let all: Vec<(f64, f64)> = per_u.iter().flat_map(|p| p.1.clone()).collect();
+        if !all.is_empty() {
+            let (ca, y): (Vec<f64>, Vec<f64>) = all.iter().copied().unzip();
+            let fit = crate::analysis::fit::power_law(&ca, &y, rc.fit_from_cauchy, f64::INFINITY);
+            let mut fig = Figure::new(
+                &format!("Reconfiguration: {} against the Cauchy number", quantity),
+                "Ca = ρU²L³/EI [-]",
+                label,
+            )
+            .log_log();
+            // R falls with Ca: the legend where the small-Ca points are not.
+            fig.legend_upper_right = true;
+            for (u, pts) in &per_u {
+                fig = fig.with(Series::new(
+                    format!("U = {} m/s", u),
+                    pts.clone(),
+                    Style::Markers,
+                ));
+            }
+            if let Some(f) = fit {
+                let v = VogelFit {
+                    quantity,
+                    slope: f.beta,
+                    vogel: 2.0 * f.beta,
+                    prefactor: f.alpha,
+                    slope_se: f.beta_se,
+                    r2: f.r2,
+                    n: f.n,
+                    cauchy_min: f.u_min,
+                    cauchy_max: f.u_max,
+                    from_cauchy: rc.fit_from_cauchy,
+                };
+                fig = fig.with(Series::new(
+                    format!(
+                        "fit over Ca ≥ {}: slope {:.3} ± {:.3}, V = {:.3}",
+                        rc.fit_from_cauchy, v.slope, v.slope_se, v.vogel
+                    ),
+                    f.curve(40),
+                    Style::Line,
+                ));
+                // Ca^(-1/3) through the geometric middle of the fitted range.
+                let cm = (f.u_min * f.u_max).sqrt();
+                let ym = f.alpha * cm.powf(f.beta);
+                fig = fig.with(Series::new(
+                    "Ca^(−1/3), V = −2/3 (Alben et al. 2002)",
+                    [f.u_min, f.u_max]
+                        .iter()
+                        .map(|&c| (c, ym * (c / cm).powf(-1.0 / 3.0)))
+                        .collect(),
+                    Style::Dashed,
+                ));
+                let json = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
+                let path = dir.join("reconfiguration.json");
+                crate::output::write_atomic(&path, json.as_bytes())
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                vogel = Some(v);
+            }
+            fig.write(dir, "reconfiguration")?;
+            written.push("reconfiguration".to_string());
+        }
+    }
+    for (k, axis) in spec.axes.iter().enumerate() {
+        let x_of = |p: &Point| {
+            p.values[k]
+                .as_float()
+                .or(p.values[k].as_integer().map(|i| i as f64))
+        };
+        if points.iter().any(|p| x_of(p).is_none()) {
+            continue; // not a numeric axis
+        }
+        // One line per combination of the other axes.
+        let mut lines: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for (p, r) in points.iter().zip(rows) {
+            let Some(beta) = r.beta else { continue };
+            let others = spec
+                .axes
+                .iter()
+                .zip(&p.values)
+                .enumerate()
+                .filter(|(j, _)| *j != k)
+                .map(|(_, (a, v))| format!("{} = {}", a.key, value_text(v)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let name = if others.is_empty() {
+                "β".to_string()
+            } else {
+                others
+            };
+            let x = x_of(p).unwrap_or(f64::NAN);
+            match lines.iter_mut().find(|l| l.0 == name) {
+                Some(l) => l.1.push((x, beta)),
+                None => lines.push((name, vec![(x, beta)])),
+            }
+        }
+        if lines.is_empty() {
+            continue;
+        }
+        let xs: Vec<f64> = points.iter().filter_map(x_of).collect();
+        let (lo, hi) = xs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        let mut fig = Figure::new(
+            &format!("Drag exponent β against {}", axis.key),
+            &axis.key,
+            "β in D = αU^β [-]",
+        );
+        fig.log_x = lo > 0.0 && hi / lo >= 4.0;
+        for (name, mut pts) in lines {
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            fig = fig.with(Series::new(name, pts, Style::LineMarkers));
+        }
+        let stem = format!("beta-{}", stem_of(&axis.key));
+        fig.write(dir, &stem)?;
+        written.push(stem);
+    }
+    Ok(Figures { written, vogel })
 }
 
 /// A CSV cell, quoted where it holds a comma or a quote.
@@ -734,6 +953,10 @@ base = "channel"
             &format!("{axes}[reconfiguration]\nvelocities = [0.5]\nrigid_cd = 0\n"),
             "rigid_cd = 0: must be positive",
         );
+        refused(
+            &format!("{axes}[reconfiguration]\nvelocities = [0.5]\nfit_from_cauchy = -1.0\n"),
+            "fit_from_cauchy = -1.0: must be a positive Cauchy number",
+        );
         let ok = Spec::parse(
             &format!("{axes}[reconfiguration]\nvelocities = [0.5, 1]\nrigid_cd = 2\n"),
             "s.toml",
@@ -743,7 +966,8 @@ base = "channel"
             ok.reconfiguration,
             Some(Reconfiguration {
                 velocities: vec![0.5, 1.0],
-                rigid_cd: Some(2.0)
+                rigid_cd: Some(2.0),
+                fit_from_cauchy: 1.0,
             })
         );
     }
@@ -837,5 +1061,122 @@ base = "channel"
             lines.next().unwrap(),
             "0,\"[0.1, 0.045]\",not started,000,,,,,,,"
         );
+    }
+
+    #[test]
+    fn the_figures_fit_the_vogel_exponent_over_the_reconfiguration_regime() {
+        // Two lengths × three rigidities; R = 1 below Ca = 1 and 0.8 Ca^(−1/3) above (Alben
+        // et al.'s law): the fit over Ca ≥ 1 must give V = −2/3 exactly, and the points
+        // below must not enter it (over all of them the slope would be about −0.2).
+        let s = Spec::parse(
+            "base = \"paper-flex-3.3\"\n[axes]\n\"fiber.0.length\" = [0.033, 0.08]\n\
+             \"fiber.0.ei\" = [1.4e-3, 2.8e-3, 5.6e-3]\n\
+             [reconfiguration]\nvelocities = [0.1, 1.0]\nrigid_cd = 2.0\n",
+            "s.toml",
+        )
+        .unwrap();
+        let points = s.points();
+        let law = |ca: f64| {
+            if ca < 1.0 {
+                1.0
+            } else {
+                0.8 * ca.powf(-1.0 / 3.0)
+            }
+        };
+        let rows: Vec<Row> = points
+            .iter()
+            .map(|p| {
+                let l = p.values[0].as_float().unwrap();
+                let ei = p.values[1].as_float().unwrap();
+                let at = [0.1, 1.0]
+                    .iter()
+                    .map(|&u| {
+                        let ca = 1000.0 * u * u * l.powi(3) / ei;
+                        AtVelocity {
+                            drag: Some(1.0),
+                            cauchy: Some(ca),
+                            cd: Some(2.0 * law(ca)),
+                            r: Some(law(ca)),
+                        }
+                    })
+                    .collect();
+                Row {
+                    index: p.index,
+                    dir: PathBuf::from(format!("{:03}", p.index)),
+                    status: "finished".into(),
+                    wall_s: 1.0,
+                    t: 1.0,
+                    u_mean: 1.0,
+                    alpha: Some(1.0),
+                    // β falls with the length and the softness.
+                    beta: Some(2.0 - 10.0 * l - 100.0 * (5.6e-3 - ei)),
+                    modes: String::new(),
+                    cauchy: None,
+                    at,
+                }
+            })
+            .collect();
+        let above = rows
+            .iter()
+            .flat_map(|r| &r.at)
+            .filter(|a| a.cauchy.unwrap() >= 1.0)
+            .count();
+        assert!(
+            (3..12).contains(&above),
+            "{above} of 12 points above Ca = 1"
+        );
+        let dir = std::env::temp_dir().join(format!("fibersph-sweep-figs-{}", std::process::id()));
+        let f = figures(&s, &points, &rows, &dir).unwrap();
+        let v = f.vogel.clone().unwrap();
+        assert_eq!((v.quantity, v.n), ("R", above));
+        assert!((v.vogel + 2.0 / 3.0).abs() < 1e-9, "V = {}", v.vogel);
+        assert!((v.prefactor - 0.8).abs() < 1e-9, "k = {}", v.prefactor);
+        assert!(v.cauchy_min >= 1.0);
+        let json: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("reconfiguration.json")).unwrap(),
+        )
+        .unwrap();
+        assert!((json["vogel"].as_f64().unwrap() + 2.0 / 3.0).abs() < 1e-9);
+        assert_eq!(
+            f.written,
+            ["reconfiguration", "beta-fiber.0.length", "beta-fiber.0.ei"]
+        );
+        for stem in &f.written {
+            assert!(dir.join(format!("{stem}.svg")).is_file(), "{stem}");
+        }
+        // β against the length: one line per rigidity, two points each, as given.
+        let csv = std::fs::read_to_string(dir.join("beta-fiber.0.length.csv")).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 1 + 6, "{csv}");
+        assert!(lines[1].starts_with("fiber.0.ei = 0.0014,3.3"), "{csv}");
+        let beta: f64 = lines[2].split(',').nth(2).unwrap().parse().unwrap();
+        assert!((beta - (2.0 - 0.8 - 100.0 * 4.2e-3)).abs() < 1e-9, "{csv}");
+        // Without rigid_cd the same slope, of C_D.
+        let mut s2 = s.clone();
+        s2.reconfiguration.as_mut().unwrap().rigid_cd = None;
+        let rows2: Vec<Row> = rows
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                r.at.iter_mut().for_each(|a| a.r = None);
+                r
+            })
+            .collect();
+        let v2 = figures(&s2, &points, &rows2, &dir).unwrap().vogel.unwrap();
+        assert_eq!(v2.quantity, "C_D");
+        assert!((v2.vogel + 2.0 / 3.0).abs() < 1e-9 && (v2.prefactor - 1.6).abs() < 1e-9);
+        // No finished case: no figure, no fit.
+        let empty: Vec<Row> = rows
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                r.beta = None;
+                r.at.clear();
+                r
+            })
+            .collect();
+        let none = figures(&s, &points, &empty, &dir.join("none")).unwrap();
+        assert!(none.written.is_empty() && none.vogel.is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -974,5 +974,15 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     assert!((r / expect - 1.0).abs() < 1e-5, "R {r} against {expect}");
     assert_eq!((col("drag@1 [N/m]"), col("R@1 [-]")), ("", ""), "{csv}");
     assert!(!col("cauchy@1 [-]").is_empty());
+    // The figures: R against Ca (one point: no Vogel fit, said so) and β against the one axis
+    // (the run is too short for a drag fit: not drawn).
+    let say = String::from_utf8_lossy(&f.stdout);
+    assert!(say.contains("no Vogel exponent"), "{say}");
+    let figs = out.join("figures");
+    let points = std::fs::read_to_string(figs.join("reconfiguration.csv")).unwrap();
+    assert_eq!(points.lines().count(), 2, "{points}");
+    assert!(points.contains("U = 0.005 m/s,"), "{points}");
+    assert!(!figs.join("reconfiguration.json").exists());
+    assert!(!figs.join("beta-fiber.0.ei.svg").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

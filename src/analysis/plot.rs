@@ -11,6 +11,10 @@ pub enum Style {
     Points,
     /// Small points, for particle fields.
     Dots,
+    /// Large outlined markers, for a few points each of which matters (a sweep's cases).
+    Markers,
+    /// A line through large markers.
+    LineMarkers,
     /// Filled squares of the given side [in x units] centred on the points (binned fields).
     Cells(f64),
     /// Separate line segments: points 0–1, 2–3, … (arrows).
@@ -262,6 +266,25 @@ impl Figure {
                 Style::Points => chart
                     .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
                     .map_err(e)?,
+                Style::LineMarkers => {
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                        .map_err(e)?;
+                    chart
+                        .draw_series(pts.clone().map(|p| Circle::new(p, 6, color.filled())))
+                        .map_err(e)?;
+                    chart
+                        .draw_series(pts.map(|p| Circle::new(p, 6, BLACK.stroke_width(1))))
+                        .map_err(e)?
+                }
+                Style::Markers => {
+                    chart
+                        .draw_series(pts.clone().map(|p| Circle::new(p, 6, color.filled())))
+                        .map_err(e)?;
+                    chart
+                        .draw_series(pts.map(|p| Circle::new(p, 6, BLACK.stroke_width(1))))
+                        .map_err(e)?
+                }
                 Style::Dots => chart
                     .draw_series(pts.map(|p| Circle::new(p, 1, color.filled())))
                     .map_err(e)?,

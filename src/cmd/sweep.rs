@@ -182,7 +182,8 @@ fn run(
     })
 }
 
-/// Writes `out/sweep.csv` from the case directories as they are, and says how many finished.
+/// Writes `out/sweep.csv` and `out/figures/` ([`sweep::figures`]) from the case directories
+/// as they are, and says how many finished.
 fn collect(
     spec: &Spec,
     cases: &[(Point, Case)],
@@ -207,5 +208,35 @@ fn collect(
         count("not started"),
         csv.display()
     );
+    let dir = out.join("figures");
+    let figs = sweep::figures(spec, &points, &rows, &dir).map_err(anyhow::Error::msg)?;
+    if figs.written.is_empty() {
+        println!("sweep: no finished fiber case with a drag fit or a reconfiguration point yet: no figures");
+    } else {
+        println!(
+            "written: {}/{{{}}}.svg (with .png and .csv)",
+            dir.display(),
+            figs.written.join(",")
+        );
+    }
+    match (&figs.vogel, &spec.reconfiguration) {
+        (Some(v), _) => println!(
+            "sweep: {} ∝ Ca^{:.3} (± {:.3}, {} points, Ca {:.3e} to {:.3e}): Vogel exponent V = {:.3}; \
+             written: {}",
+            v.quantity,
+            v.slope,
+            v.slope_se,
+            v.n,
+            v.cauchy_min,
+            v.cauchy_max,
+            v.vogel,
+            dir.join("reconfiguration.json").display()
+        ),
+        (None, Some(r)) => println!(
+            "sweep: fewer than three reconfiguration points with Ca ≥ {}: no Vogel exponent",
+            r.fit_from_cauchy
+        ),
+        (None, None) => {}
+    }
     Ok(())
 }
