@@ -5,7 +5,7 @@
 //! the allowed range. The built-in cases live in `cases/*.toml` and are embedded in the binary.
 
 use crate::boundary::body_force::Schedule;
-use crate::boundary::walls::WallModel;
+use crate::boundary::walls::{ImageVelocity, WallModel};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -421,6 +421,13 @@ pub struct Walls {
     /// is not physical there (for tests of the code paths, not for results). Default false.
     #[serde(default)]
     pub allow_sliding: bool,
+    /// The streamwise velocity of a mirror image in the viscous term: "mirror" (−u, the
+    /// paper's no-slip mirror; default) or "balance" (−u − (f/ν) d², d the distance from the
+    /// wall and f the outer flow's acceleration along it: the velocity profile continued
+    /// through the wall with the wall's momentum balance ν u_yy = −f; src/boundary/walls.rs).
+    /// Mirror walls only.
+    #[serde(default = "d_image_velocity")]
+    pub image_velocity: ImageVelocity,
     /// Rows of fixed wall particles on each side for `model = "particles"`, and the depth
     /// (in dx) of the band beyond each wall that the neighbor search covers [-]. Default 3.
     /// Range: ≥ 3 and ≥ 2h/dx, ≤ 10.
@@ -649,6 +656,9 @@ fn d_rows() -> u32 {
 fn d_wall_model() -> WallModel {
     WallModel::Mirror
 }
+fn d_image_velocity() -> ImageVelocity {
+    ImageVelocity::Mirror
+}
 fn d_s() -> f64 {
     5.0
 }
@@ -702,6 +712,7 @@ impl Default for Walls {
         Self {
             model: d_wall_model(),
             allow_sliding: false,
+            image_velocity: d_image_velocity(),
             rows: d_rows(),
         }
     }
@@ -1099,6 +1110,16 @@ impl Case {
             Schedule::Constant(g) => *g != 0.0,
             Schedule::Table(points) => points.iter().any(|p| p[1] != 0.0),
         };
+        if self.walls.model == WallModel::Particles
+            && self.walls.image_velocity != ImageVelocity::Mirror
+        {
+            return Err(c.fail(
+                "walls.image_velocity",
+                "\"balance\"",
+                "an image velocity of the mirror walls: needs walls.model = \"mirror\" \
+                 (allowed with \"particles\": \"mirror\", the default)",
+            ));
+        }
         if self.walls.model == WallModel::Particles
             && self.fluid.enabled
             && driven

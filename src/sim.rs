@@ -4,7 +4,7 @@
 use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::boundary::periodic::wrap;
 use crate::boundary::porous::PorousLayer;
-use crate::boundary::walls::{self, WallModel};
+use crate::boundary::walls::{self, ImageVelocity, WallModel};
 use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
@@ -189,6 +189,8 @@ pub struct Simulation {
     band_forces: Vec<Forces>,
     /// The fluid forces on fibers and walls from the last force evaluation.
     forces_now: Forces,
+    /// The mass of the fluid particles [kg per m of depth].
+    fluid_mass: f64,
     times: PhaseTimes,
     fibers: Fibers,
     porous: Option<PorousLayer>,
@@ -286,6 +288,7 @@ impl Simulation {
                 height: case.domain.height,
                 g_y: case.body_force.g_y,
                 cohesion: if case.cohesion.with_walls { 1.0 } else { 0.0 },
+                curvature: 0.0,
             });
         }
         model.set_particles(&particles);
@@ -299,6 +302,10 @@ impl Simulation {
             CELL_REACH,
         );
         let dtc = DtControl::new(case);
+        let fluid_mass = (0..particles.len())
+            .filter(|&i| particles.kind[i] == Kind::Fluid)
+            .map(|i| particles.mass[i])
+            .sum();
         let mut sim = Self {
             case: case.clone(),
             particles,
@@ -315,6 +322,7 @@ impl Simulation {
             pairs,
             band_forces: Vec::new(),
             forces_now: Forces::default(),
+            fluid_mass,
             times: PhaseTimes::default(),
             fibers,
             porous: case.porous.enabled.then(|| {
@@ -561,6 +569,23 @@ impl Simulation {
         }
     }
 
+    /// With `walls.image_velocity = "balance"`, the images' f/ν
+    /// ([`MirrorWalls::curvature`]) for the body force `g`: f = g_x − D_x/M, the acceleration
+    /// of the fluid outside the wall layers, where the fibers' drag D_x (from the last force
+    /// evaluation) is taken from the whole fluid of mass M by the mean pressure gradient
+    /// along the channel (M du/dt = M g_x − D_x − F_walls, the walls' share being in their
+    /// layers). Without fibers f = g_x, exact for the start-up channel.
+    fn set_image_curvature(&mut self, g: (f64, f64)) {
+        if self.case.walls.image_velocity != ImageVelocity::Balance || self.fluid_mass <= 0.0 {
+            return;
+        }
+        let nu = self.case.fluid.viscosity / self.case.fluid.density;
+        let f = g.0 - self.forces_now.drag.x / self.fluid_mass;
+        if let Some(w) = self.model.mirror.as_mut() {
+            w.curvature = f / nu;
+        }
+    }
+
     /// Eqs. (12)–(13) plus the body force `g` into `rates`, and the fluid forces on fibers and
     /// walls into `forces_now` (zero rates without fluid).
     fn momentum_pass(&mut self, g: (f64, f64)) {
@@ -618,6 +643,7 @@ impl Simulation {
             );
         }
         // With mirror walls the momentum pass takes the viscous velocities from v itself.
+        self.set_image_curvature(g);
         self.momentum_pass(g);
         lap(&mut t0, &mut self.times.forces);
         if !self.fibers.is_empty() {

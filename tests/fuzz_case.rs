@@ -25,6 +25,7 @@ const KEYS: &[&str] = &[
     "fluid.volume_correction_in_band",
     "walls.model",
     "walls.allow_sliding",
+    "walls.image_velocity",
     "walls.rows",
     "cohesion.enabled",
     "cohesion.strength",

@@ -573,6 +573,63 @@ fn channel_rows_slide_with_background_pressure_and_volume_correction() {
     }
 }
 
+/// `walls.image_velocity = "balance"`: the mirror image's streamwise velocity continues the
+/// profile through the wall with the wall's momentum balance (ν u_yy(0) = −g, u = 0 on the
+/// wall), where the paper's mirror (−u) has u_yy(0) = 0. In the start-up channel (40 × 30 mm,
+/// dx = 2 mm, the rows kept sliding by p_b = 4 ρ0 c² and the volume correction) the wall force
+/// then follows the exact solution: reached −1.0 / −2.8 / −4.2 % at t = 0.3 / 0.4 / 0.5 s
+/// (tolerance 6 %), and u_mean −0.08 % at 0.5 s (tolerance 0.5 %). Negative control: the
+/// paper's mirror in the same run takes −34.1 / −29.9 / −27.0 % (must be more than 20 % low at
+/// each) and runs u_mean +2.4 % ahead (must be above 1.5 %). (An ordered lattice with the same
+/// two walls, `python3 docs/scripts/lattice_channel.py`: −31.1 / −22.8 % at 0.3 / 0.5 s with
+/// the mirror, +2.9 / +1.3 % with the balance.)
+#[test]
+fn a_wall_image_from_the_walls_momentum_balance_takes_the_exact_wall_force() {
+    use fibersph::validate::channel::compare;
+    let run_with = |image: &str| {
+        let set = [
+            "domain.dx=2e-3",
+            "domain.length=0.04",
+            "domain.height=0.03",
+            "porous.enabled=false",
+            "time.t_end=0.5",
+            "output.vtk_every=0",
+            "output.profile_bins=0",
+            "fluid.background_pressure=4e7",
+            "fluid.volume_correction=true",
+            &format!("walls.image_velocity=\"{image}\""),
+        ];
+        let dir = tmpdir(&format!("wall-image-{image}"));
+        run::run(
+            &builtin("channel", &set),
+            &RunConfig::new(dir.clone(), 1),
+            &mut |_| {},
+        )
+        .unwrap();
+        let rep = compare(&dir, |_| {}).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let at = |t: f64| {
+            let c = rep
+                .wall_force
+                .iter()
+                .find(|c| (c.t - t).abs() < 1e-3)
+                .unwrap_or_else(|| panic!("no wall-force row at {t} s"));
+            (c.rel_error, c.u_mean / c.u_mean_exact - 1.0)
+        };
+        [at(0.3), at(0.4), at(0.5)]
+    };
+    let balance = run_with("balance");
+    assert!(
+        balance.iter().all(|(f, _)| f.abs() < 0.06) && balance[2].1.abs() < 0.005,
+        "the balance image: (wall force, u_mean) errors at 0.3 / 0.4 / 0.5 s {balance:?}"
+    );
+    let mirror = run_with("mirror");
+    assert!(
+        mirror.iter().all(|(f, _)| *f < -0.2) && mirror[2].1 > 0.015,
+        "the paper's mirror: (wall force, u_mean) errors {mirror:?}"
+    );
+}
+
 /// The volume correction holds the particles' volume as set up, fiber included: a fiber in
 /// a closed channel at rest, the flow not driven, keeps a zero mean pressure. A fiber's
 /// particles sit between the fluid's lattice columns in addition to it; filling length ×

@@ -12,6 +12,10 @@ pub struct MirrorWalls {
     pub g_y: f64,
     /// Factor on Eq. (13) for image partners (1 or 0).
     pub cohesion: f64,
+    /// f/ν [1/(m s)]: an image at distance d from its wall has the streamwise viscous
+    /// velocity −u − (f/ν) d² ([`super::walls::ImageVelocity::Balance`], f the outer flow's
+    /// acceleration along the wall; set every step). Zero for the paper's mirror.
+    pub curvature: f64,
 }
 
 /// The height of the mirror image of a point at `y` in the wall at `wall_y` [m]:

@@ -9,7 +9,14 @@
 //! * pressure p_b' = p_b + ρ_b g_y (y_b' − y_b) (mirror plus the hydrostatic change, so the
 //!   pressure gradient normal to the wall balances g_y) — this keeps fluid out;
 //! * in the continuity equation (9) the reflected velocity (u_x, −u_y): impermeable wall;
-//! * in the viscous term of Eq. (12) the no-slip velocity −u, so that u = 0 on the wall;
+//! * in the viscous term of Eq. (12) the no-slip velocity −u, so that u = 0 on the wall
+//!   (`walls.image_velocity = "mirror"`, the paper's); or, with `"balance"`, the streamwise
+//!   image velocity −u_b − (f/ν) d_b² (d_b the distance of b from the wall, f the outer
+//!   flow's acceleration along the wall), which continues the velocity profile through the
+//!   wall to second order: at a no-slip wall u = 0 at all times, so the momentum equation
+//!   there reads 0 = f + ν ∂²u/∂y² (f = g_x − (1/ρ)∂p/∂x), and u(−d) = −u(d) + u_yy(0) d².
+//!   The mirror image has u_yy(0) = 0, which an accelerated channel's wall layer does not
+//!   (docs/fluid-fidelity.md, "A wall image from the wall's momentum balance");
 //! * in Eq. (13) the factor `cohesion.with_walls` (1 by default), so that a particle next to
 //!   a wall sees the same balanced neighbourhood as in the bulk.
 //!
@@ -41,6 +48,17 @@ pub enum WallModel {
     Mirror,
     /// Fixed wall particles with the Adami et al. (2012) boundary condition.
     Particles,
+}
+
+/// The streamwise velocity of a mirror image in the viscous term (case key
+/// `walls.image_velocity`; the [module docs](self)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ImageVelocity {
+    /// −u_b (the paper's no-slip mirror, default).
+    Mirror,
+    /// −u_b − (f/ν) d_b²: the profile continued with the wall's momentum balance.
+    Balance,
 }
 
 /// The mirror walls' geometry (defined with it).

@@ -96,7 +96,8 @@ impl<'a> SideFields<'a> {
 
     /// The mirror image of fluid particle b (at height `yb` [m]) in the wall at `wall_y` [m]:
     /// with mirror walls the viscous velocities are the particles' own, so the image's is
-    /// −v_b (no slip).
+    /// −v_b (no slip), less (f/ν) d² along the wall with `walls.image_velocity = "balance"`
+    /// (d = |wall_y − yb|; [`MirrorWalls::curvature`], zero for the paper's mirror).
     #[inline(always)]
     pub(super) fn image(&self, b: usize, yb: f64, wall_y: f64, w: &MirrorWalls) -> Side {
         Side {
@@ -105,7 +106,7 @@ impl<'a> SideFields<'a> {
             // Hydrostatic correction for g_y: p(y') = p_b + ρ_b g_y (y' − y_b), so
             // p'/ρ_b² = p_b/ρ_b² + 2 g_y (H_wall − y_b)/ρ_b.
             p_over_rho2: self.p_over_rho2[b] + 2.0 * w.g_y * (wall_y - yb) * self.inv_rho[b],
-            visc_vx: -self.visc_vx[b],
+            visc_vx: -self.visc_vx[b] - w.curvature * (wall_y - yb) * (wall_y - yb),
             visc_vy: -self.visc_vy[b],
             cohesion: w.cohesion,
         }
