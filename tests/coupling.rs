@@ -382,3 +382,49 @@ fn the_fiber_particles_fluid_forces_sum_to_the_drag() {
     // And the fiber moves (the forces are not those of held particles only).
     assert!(ch.held.iter().filter(|&&h| !h).count() > 5);
 }
+
+/// `fluid.volume_correction_in_band`: holding only the wall band's mean density (at the
+/// rest's) lets the band's rows slide while a fiber's neighbourhood keeps the paper's scheme.
+/// The 3.3 cm fiber in half the paper's channel (0.2 m × 0.09 m, dx = 2.5 mm, the inset row),
+/// the fiber's impulse ∫D dt by t = 0.15 s: the paper's scheme 0.327 N s/m; with the shift in
+/// a 10 mm wall band (p_b = 4e7) and the correction in the band 0.294 (0.90 of it; reached);
+/// with the whole fluid's volume corrected instead 0.175 (0.54; reached), the drag that the
+/// fluid's mean-density drift carries taken away (docs/fluid-fidelity.md, "A shift next to the
+/// walls only": 1.20 against 1.19 and 0.50 N s/m by 0.3 s in the full channel at 2 mm).
+/// Asserted: the band's correction at least 0.8 of the paper's scheme, the whole-fluid
+/// correction below 0.65 of it (the negative control: it fails the first), and the two apart
+/// by a factor 1.4.
+#[test]
+fn the_volume_correction_in_the_band_keeps_a_fibers_drag() {
+    let impulse = |options: &[&str]| {
+        let mut set = vec![
+            "domain.dx=2.5e-3",
+            "domain.length=0.2",
+            "fiber.0.ends=inset",
+            "output.vtk_every=0",
+        ];
+        set.extend_from_slice(options);
+        let mut sim = fibersph::sim::Simulation::new(&builtin("paper-flex-3.3", &set));
+        let mut impulse = 0.0;
+        while sim.time() < 0.15 {
+            let t0 = sim.time();
+            sim.step().unwrap();
+            if let Some(f) = sim.take_interval_forces() {
+                impulse += f.drag.x * (sim.time() - t0);
+            }
+        }
+        impulse
+    };
+    let band = [
+        "fluid.background_pressure=4e7",
+        "fluid.volume_correction=true",
+        "fluid.shifting_band=0.01",
+    ];
+    let paper = impulse(&[]);
+    let whole = impulse(&band);
+    let in_band = impulse(&[&band[..], &["fluid.volume_correction_in_band=true"]].concat());
+    assert!(
+        in_band > 0.8 * paper && whole < 0.65 * paper && in_band > 1.4 * whole,
+        "impulse by 0.15 s [N s/m]: paper {paper:.4}, in the band {in_band:.4}, whole fluid {whole:.4}"
+    );
+}
