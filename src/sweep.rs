@@ -224,15 +224,7 @@ impl Spec {
         for (a, v) in self.axes.iter().zip(&point.values) {
             let _ = write!(s, "-{}={}", a.key, value_text(v));
         }
-        s.chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || ".=+-_".contains(c) {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect()
+        sanitized(&s, ".=+-_")
     }
 
     /// Every case of the grid, validated (the first refused one is the error, naming the
@@ -583,11 +575,11 @@ pub struct Figures {
     pub vogel: Option<VogelFit>,
 }
 
-/// A stem for an axis key: `beta-fiber.0.ei`.
-fn stem_of(key: &str) -> String {
-    key.chars()
+/// `s` with every character other than a letter, a digit or one of `keep` replaced by `_`.
+fn sanitized(s: &str, keep: &str) -> String {
+    s.chars()
         .map(|c| {
-            if c.is_ascii_alphanumeric() || "._-".contains(c) {
+            if c.is_ascii_alphanumeric() || keep.contains(c) {
                 c
             } else {
                 '_'
@@ -744,7 +736,7 @@ pub fn figures(spec: &Spec, points: &[Point], rows: &[Row], dir: &Path) -> Resul
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             fig = fig.with(Series::new(name, pts, Style::LineMarkers));
         }
-        let stem = format!("beta-{}", stem_of(&axis.key));
+        let stem = format!("beta-{}", sanitized(&axis.key, "._-"));
         fig.write(dir, &stem)?;
         written.push(stem);
     }

@@ -266,18 +266,12 @@ impl Figure {
                 Style::Points => chart
                     .draw_series(pts.map(|p| Circle::new(p, 2, color.filled())))
                     .map_err(e)?,
-                Style::LineMarkers => {
-                    chart
-                        .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                        .map_err(e)?;
-                    chart
-                        .draw_series(pts.clone().map(|p| Circle::new(p, 6, color.filled())))
-                        .map_err(e)?;
-                    chart
-                        .draw_series(pts.map(|p| Circle::new(p, 6, BLACK.stroke_width(1))))
-                        .map_err(e)?
-                }
-                Style::Markers => {
+                Style::Markers | Style::LineMarkers => {
+                    if s.style == Style::LineMarkers {
+                        chart
+                            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                            .map_err(e)?;
+                    }
                     chart
                         .draw_series(pts.clone().map(|p| Circle::new(p, 6, color.filled())))
                         .map_err(e)?;
