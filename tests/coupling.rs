@@ -385,7 +385,8 @@ fn the_fiber_particles_fluid_forces_sum_to_the_drag() {
 
 /// `fluid.volume_correction_in_band`: holding only the wall band's mean density (at the
 /// rest's) lets the band's rows slide while a fiber's neighbourhood keeps the paper's scheme.
-/// The 3.3 cm fiber in half the paper's channel (0.2 m × 0.09 m, dx = 2.5 mm, the inset row),
+/// The 3.3 cm fiber in half the paper's channel (0.2 m × 0.09 m, dx = 2.5 mm, the inset row,
+/// EA = 1.764e4 N),
 /// the fiber's impulse ∫D dt by t = 0.15 s: the paper's scheme 0.327 N s/m; with the shift in
 /// a 10 mm wall band (p_b = 4e7) and the correction in the band 0.294 (0.90 of it; reached);
 /// with the whole fluid's volume corrected instead 0.175 (0.54; reached), the drag that the
@@ -401,6 +402,8 @@ fn the_volume_correction_in_the_band_keeps_a_fibers_drag() {
             "domain.dx=2.5e-3",
             "domain.length=0.2",
             "fiber.0.ends=inset",
+            // Fixed, not "auto" (which is sized from the body force up to t_end).
+            "fiber.0.ea=17640",
             "output.vtk_every=0",
         ];
         set.extend_from_slice(options);
