@@ -1543,7 +1543,44 @@ impl Case {
         if let Some(w) = c.pressure_offset_warning() {
             out!("  warning: {w}");
         }
+        if let Some(w) = c.ea_auto_warning() {
+            out!("  warning: {w}");
+        }
         text
+    }
+
+    /// The warning that a fiber with `ea = "auto"` earns in a run stopped before the body force
+    /// reaches its largest value: EA is sized from the force up to `time.t_end`, so the same
+    /// case run shorter has a softer fiber (docs/fluid-fidelity.md, "EA = \"auto\" depends on
+    /// t_end").
+    pub fn ea_auto_warning(&self) -> Option<String> {
+        let whole = match &self.body_force.g_x {
+            Schedule::Constant(_) => self.time.t_end,
+            Schedule::Table(points) => points.last().map_or(self.time.t_end, |p| p[0]),
+        };
+        if whole <= self.time.t_end {
+            return None;
+        }
+        let mut full = self.clone();
+        full.time.t_end = whole;
+        let soft: Vec<String> = (0..self.fiber.len())
+            .filter(|&i| matches!(self.fiber[i].ea, Stiffness::Auto(_)))
+            .filter_map(|i| {
+                let (here, there) = (self.fiber_ea(i), full.fiber_ea(i));
+                (here < 0.999 * there).then(|| {
+                    format!("fiber.{i}.ea = \"auto\" is {here:.4e} N here, {there:.4e} N in a run to t = {whole} s")
+                })
+            })
+            .collect();
+        (!soft.is_empty()).then(|| {
+            format!(
+                "{}: \"auto\" is sized from the body force up to time.t_end = {} s, so a shorter run \
+                 has a softer fiber (with the wall-band options its drag depends on it); set \
+                 fiber.N.ea to compare runs of different lengths",
+                soft.join("; "),
+                self.time.t_end
+            )
+        })
     }
 
     /// The warning that `fluid.pressure_offset` > 0 earns: the square lattice at rest is
@@ -1800,6 +1837,29 @@ mod tests {
             let again = parse(&c.to_toml(), name, &[]).unwrap();
             assert_eq!(c, again, "{name}");
         }
+    }
+
+    /// A paper case run to 0.3 s has EA = "auto" of 3.06e3 N against 1.764e4 N to the end of
+    /// the ramp (3 s): a warning names both; none for the full run or a fixed EA.
+    #[test]
+    fn a_short_run_with_auto_ea_is_warned_of_its_softer_fiber() {
+        let text = builtin("paper-flex-3.3").unwrap();
+        let short = parse(text, "p", &["time.t_end=0.3".into()]).unwrap();
+        let w = short
+            .ea_auto_warning()
+            .expect("a warning for t_end = 0.3 s");
+        assert!(
+            w.contains("fiber.0.ea = \"auto\" is 3.0600e3 N here, 1.7640e4 N"),
+            "{w}"
+        );
+        assert!(short.check_text().contains(&w));
+        assert_eq!(parse(text, "p", &[]).unwrap().ea_auto_warning(), None);
+        let fixed = parse(
+            text,
+            "p",
+            &["time.t_end=0.3".into(), "fiber.0.ea=17640".into()],
+        );
+        assert_eq!(fixed.unwrap().ea_auto_warning(), None);
     }
 
     /// The step estimate of a paper case is the acoustic limit integrated along the free

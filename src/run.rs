@@ -319,6 +319,9 @@ pub fn run(
     if let Some(w) = case.pressure_offset_warning() {
         tracing::warn!("{w}");
     }
+    if let Some(w) = case.ea_auto_warning() {
+        tracing::warn!("{w}");
+    }
     let mut sim = Simulation::new(case);
     tracing::info!(
         n_fluid = info.n_fluid,
