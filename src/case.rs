@@ -1563,8 +1563,8 @@ impl Case {
         }
         let mut full = self.clone();
         full.time.t_end = whole;
+        // A fixed EA is the same in both, and is not named.
         let soft: Vec<String> = (0..self.fiber.len())
-            .filter(|&i| matches!(self.fiber[i].ea, Stiffness::Auto(_)))
             .filter_map(|i| {
                 let (here, there) = (self.fiber_ea(i), full.fiber_ea(i));
                 (here < 0.999 * there).then(|| {

@@ -189,8 +189,8 @@ pub struct Simulation {
     band_forces: Vec<Forces>,
     /// The fluid forces on fibers and walls from the last force evaluation.
     forces_now: Forces,
-    /// The mass of the fluid particles [kg per m of depth].
-    fluid_mass: f64,
+    /// The total mass of the fluid particles [kg per m of depth] (constant).
+    total_fluid_mass: f64,
     times: PhaseTimes,
     fibers: Fibers,
     porous: Option<PorousLayer>,
@@ -302,7 +302,7 @@ impl Simulation {
             CELL_REACH,
         );
         let dtc = DtControl::new(case);
-        let fluid_mass = (0..particles.len())
+        let total_fluid_mass = (0..particles.len())
             .filter(|&i| particles.kind[i] == Kind::Fluid)
             .map(|i| particles.mass[i])
             .sum();
@@ -322,7 +322,7 @@ impl Simulation {
             pairs,
             band_forces: Vec::new(),
             forces_now: Forces::default(),
-            fluid_mass,
+            total_fluid_mass,
             times: PhaseTimes::default(),
             fibers,
             porous: case.porous.enabled.then(|| {
@@ -576,11 +576,12 @@ impl Simulation {
     /// along the channel (M du/dt = M g_x − D_x − F_walls, the walls' share being in their
     /// layers). Without fibers f = g_x, exact for the start-up channel.
     fn set_image_curvature(&mut self, g: (f64, f64)) {
-        if self.case.walls.image_velocity != ImageVelocity::Balance || self.fluid_mass <= 0.0 {
+        if self.case.walls.image_velocity != ImageVelocity::Balance || self.total_fluid_mass <= 0.0
+        {
             return;
         }
         let nu = self.case.fluid.viscosity / self.case.fluid.density;
-        let f = g.0 - self.forces_now.drag.x / self.fluid_mass;
+        let f = g.0 - self.forces_now.drag.x / self.total_fluid_mass;
         if let Some(w) = self.model.mirror.as_mut() {
             w.curvature = f / nu;
         }

@@ -208,10 +208,17 @@ impl Spec {
 
     /// The point's axis values as `key = value, ...`.
     pub fn describe(&self, point: &Point) -> String {
+        self.describe_except(point, None)
+    }
+
+    /// [`Spec::describe`] without the axis `skip`.
+    fn describe_except(&self, point: &Point, skip: Option<usize>) -> String {
         self.axes
             .iter()
             .zip(&point.values)
-            .map(|(a, v)| format!("{} = {}", a.key, value_text(v)))
+            .enumerate()
+            .filter(|(j, _)| Some(*j) != skip)
+            .map(|(_, (a, v))| format!("{} = {}", a.key, value_text(v)))
             .collect::<Vec<_>>()
             .join(", ")
     }
@@ -623,9 +630,8 @@ pub fn figures(spec: &Spec, points: &[Point], rows: &[Row], dir: &Path) -> Resul
                 (u, pts)
             })
             .collect();
-        let all: Vec<(f64, f64)> = per_u.iter().flat_map(|p| p.1.clone()).collect();
-        if !all.is_empty() {
-            let (ca, y): (Vec<f64>, Vec<f64>) = all.iter().copied().unzip();
+        let (ca, y): (Vec<f64>, Vec<f64>) = per_u.iter().flat_map(|p| p.1.iter().copied()).unzip();
+        if !ca.is_empty() {
             let fit = crate::analysis::fit::power_law(&ca, &y, rc.fit_from_cauchy, f64::INFINITY);
             let mut fig = Figure::new(
                 &format!("Reconfiguration: {} against the Cauchy number", quantity),
@@ -697,15 +703,7 @@ pub fn figures(spec: &Spec, points: &[Point], rows: &[Row], dir: &Path) -> Resul
         let mut lines: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for (p, r) in points.iter().zip(rows) {
             let Some(beta) = r.beta else { continue };
-            let others = spec
-                .axes
-                .iter()
-                .zip(&p.values)
-                .enumerate()
-                .filter(|(j, _)| *j != k)
-                .map(|(_, (a, v))| format!("{} = {}", a.key, value_text(v)))
-                .collect::<Vec<_>>()
-                .join(", ");
+            let others = spec.describe_except(p, Some(k));
             let name = if others.is_empty() {
                 "β".to_string()
             } else {
