@@ -1451,12 +1451,15 @@ impl Case {
     /// the largest of half the body force on the whole fluid (carried as drag at the held
     /// point, docs/method.md §4), the tip and uniform loads, the body force on the fiber, and
     /// EI/L² (so that a fiber in vacuum is nearly inextensible against its bending forces).
+    /// The body force is its largest over the whole schedule, not only up to `time.t_end`:
+    /// the same case stopped earlier has the same fiber (docs/fluid-fidelity.md, "EA =
+    /// \"auto\" depends on t_end").
     pub fn expected_tension(&self, i: usize) -> f64 {
         let fc = &self.fiber[i];
         let g_max = self
             .body_force
             .g_x
-            .max_abs(self.time.t_end)
+            .max_abs_ever()
             .hypot(self.body_force.g_y);
         let layout = fc.layout(self.domain.dx);
         let mass = self.fiber_mass(i) * layout.positions.len() as f64;
@@ -1543,44 +1546,7 @@ impl Case {
         if let Some(w) = c.pressure_offset_warning() {
             out!("  warning: {w}");
         }
-        if let Some(w) = c.ea_auto_warning() {
-            out!("  warning: {w}");
-        }
         text
-    }
-
-    /// The warning that a fiber with `ea = "auto"` earns in a run stopped before the body force
-    /// reaches its largest value: EA is sized from the force up to `time.t_end`, so the same
-    /// case run shorter has a softer fiber (docs/fluid-fidelity.md, "EA = \"auto\" depends on
-    /// t_end").
-    pub fn ea_auto_warning(&self) -> Option<String> {
-        let whole = match &self.body_force.g_x {
-            Schedule::Constant(_) => self.time.t_end,
-            Schedule::Table(points) => points.last().map_or(self.time.t_end, |p| p[0]),
-        };
-        if whole <= self.time.t_end {
-            return None;
-        }
-        let mut full = self.clone();
-        full.time.t_end = whole;
-        // A fixed EA is the same in both, and is not named.
-        let soft: Vec<String> = (0..self.fiber.len())
-            .filter_map(|i| {
-                let (here, there) = (self.fiber_ea(i), full.fiber_ea(i));
-                (here < 0.999 * there).then(|| {
-                    format!("fiber.{i}.ea = \"auto\" is {here:.4e} N here, {there:.4e} N in a run to t = {whole} s")
-                })
-            })
-            .collect();
-        (!soft.is_empty()).then(|| {
-            format!(
-                "{}: \"auto\" is sized from the body force up to time.t_end = {} s, so a shorter run \
-                 has a softer fiber (with the wall-band options its drag depends on it); set \
-                 fiber.N.ea to compare runs of different lengths",
-                soft.join("; "),
-                self.time.t_end
-            )
-        })
     }
 
     /// The warning that `fluid.pressure_offset` > 0 earns: the square lattice at rest is
@@ -1839,27 +1805,22 @@ mod tests {
         }
     }
 
-    /// A paper case run to 0.3 s has EA = "auto" of 3.06e3 N against 1.764e4 N to the end of
-    /// the ramp (3 s): a warning names both; none for the full run or a fixed EA.
+    /// EA = "auto" of a paper case is 100 × half the largest body force (9.8 m/s², reached at
+    /// 3 s) on the whole fluid: 1.764e4 N whether the run stops at 0.3 s, 1.3 s or 4 s, and the
+    /// same from a constant force; a fixed EA is kept.
     #[test]
-    fn a_short_run_with_auto_ea_is_warned_of_its_softer_fiber() {
+    fn auto_ea_does_not_depend_on_when_the_run_stops() {
         let text = builtin("paper-flex-3.3").unwrap();
-        let short = parse(text, "p", &["time.t_end=0.3".into()]).unwrap();
-        let w = short
-            .ea_auto_warning()
-            .expect("a warning for t_end = 0.3 s");
-        assert!(
-            w.contains("fiber.0.ea = \"auto\" is 3.0600e3 N here, 1.7640e4 N"),
-            "{w}"
-        );
-        assert!(short.check_text().contains(&w));
-        assert_eq!(parse(text, "p", &[]).unwrap().ea_auto_warning(), None);
-        let fixed = parse(
-            text,
-            "p",
-            &["time.t_end=0.3".into(), "fiber.0.ea=17640".into()],
-        );
-        assert_eq!(fixed.unwrap().ea_auto_warning(), None);
+        for t_end in ["0.3", "1.3", "4"] {
+            let c = parse(text, "p", &[format!("time.t_end={t_end}")]).unwrap();
+            let ea = c.fiber_ea(0);
+            assert!((ea - 1.764e4).abs() < 1e-6, "t_end {t_end}: {ea}");
+        }
+        let constant = parse(text, "p", &["body_force.g_x=3.8".into()]).unwrap();
+        let expect = 100.0 * 0.5 * 1000.0 * 0.4 * 0.09 * 3.8;
+        assert!((constant.fiber_ea(0) - expect).abs() < 1e-6);
+        let fixed = parse(text, "p", &["fiber.0.ea=3060".into()]).unwrap();
+        assert_eq!(fixed.fiber_ea(0), 3060.0);
     }
 
     /// The step estimate of a paper case is the acoustic limit integrated along the free

@@ -34,9 +34,18 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Continue a run from the newest valid checkpoint in its directory.
+    /// Continue a run from the newest valid checkpoint in its directory; with --set, with
+    /// keys changed from there on (a longer time.t_end, a scheme's switch), with --out into a
+    /// new directory (a branch; DIR is left as it is).
     Resume {
         dir: PathBuf,
+        /// Change a case key from the checkpoint's time on, e.g. --set time.t_end=6
+        /// (repeatable; recorded in run.json). Keys that build other particles are refused.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Continue into this new directory (DIR's files copied there first).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -318,7 +327,12 @@ fn main() {
             set,
             threads,
         } => cmd::run(case, out, set, threads),
-        Command::Resume { dir, threads } => cmd::resume(dir, threads),
+        Command::Resume {
+            dir,
+            set,
+            out,
+            threads,
+        } => cmd::resume(dir, set, out, threads),
         Command::Cases { action } => cmd::cases(action),
         Command::Check { case, set } => cmd::check(case, set),
         Command::Bench {

@@ -56,6 +56,32 @@ pub struct Particles {
 }
 
 impl Particles {
+    /// The first way in which `other` is a different set of particles from `self`, as
+    /// created: count, kind, creation index, initial position, mass or Eq. (13) factor (the
+    /// fields a case fixes when it builds the particles; velocity, density and pressure are
+    /// state and are not compared). None when both are the same set in the same order.
+    pub fn layout_difference(&self, other: &Particles) -> Option<String> {
+        if self.len() != other.len() {
+            return Some(format!("{} particles, not {}", other.len(), self.len()));
+        }
+        (0..self.len()).find_map(|i| {
+            let what = if self.kind[i] != other.kind[i] {
+                "kind"
+            } else if self.id[i] != other.id[i] {
+                "creation index"
+            } else if self.x[i] != other.x[i] || self.y[i] != other.y[i] {
+                "initial position"
+            } else if self.mass[i] != other.mass[i] {
+                "mass"
+            } else if self.cohesion[i] != other.cohesion[i] {
+                "Eq. (13) factor"
+            } else {
+                return None;
+            };
+            Some(format!("particle {} has another {what}", self.id[i]))
+        })
+    }
+
     /// Number of particles of all kinds.
     pub fn len(&self) -> usize {
         self.x.len()

@@ -287,6 +287,7 @@ fn new_info(case: &Case, cfg: &RunConfig) -> RunInfo {
         pair_list_builds: 0,
         peak_memory_bytes: None,
         divergence: None,
+        changes: Vec::new(),
     }
 }
 
@@ -317,9 +318,6 @@ pub fn run(
         );
     }
     if let Some(w) = case.pressure_offset_warning() {
-        tracing::warn!("{w}");
-    }
-    if let Some(w) = case.ea_auto_warning() {
         tracing::warn!("{w}");
     }
     let mut sim = Simulation::new(case);
@@ -369,11 +367,38 @@ pub fn run(
     drive(case, cfg, sim, w, clock, info, last, progress)
 }
 
+/// How `fibersph resume` may change a run before it continues it.
+#[derive(Debug, Clone, Default)]
+pub struct Continuation {
+    /// Case keys set from the checkpoint's time on (`KEY=VALUE`, as `--set`): keys that act
+    /// from then on (`time.t_end`, the scheme's switches and coefficients, EA, output
+    /// intervals). A key that would build other particles (the domain, the spacing, the
+    /// density, a fiber's layout) is refused.
+    pub set: Vec<String>,
+    /// Continue the run in this directory into `cfg.out_dir` (a branch): its files are
+    /// copied there first, and it is left as it was.
+    pub from: Option<PathBuf>,
+}
+
 /// Continues the run in `cfg.out_dir` from its newest valid checkpoint (the previous one if
 /// the newest is damaged). Refuses a checkpoint of another format version or of a case that
 /// differs from the directory's `case.toml`.
 pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<RunReport, Error> {
+    resume_with(cfg, &Continuation::default(), progress)
+}
+
+/// [`resume`], after the changes of `how`: the run first copied from `how.from` into
+/// `cfg.out_dir` (which must not hold a run), then the keys of `how.set` applied to its case
+/// (`case.toml` rewritten, the change recorded in `run.json`'s `changes`).
+pub fn resume_with(
+    cfg: &RunConfig,
+    how: &Continuation,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<RunReport, Error> {
     let dir = &cfg.out_dir;
+    if let Some(from) = &how.from {
+        copy_run(from, dir)?;
+    }
     let case_path = dir.join("case.toml");
     let loaded = case::load(&case_path.to_string_lossy(), &[])?;
     let case = loaded.case;
@@ -407,6 +432,57 @@ pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<Ru
             crate::VERSION
         )));
     }
+    let mut changes = runinfo::recorded_changes(dir);
+    let (case, ck) = if how.set.is_empty() {
+        (case, ck)
+    } else {
+        let text = String::from_utf8_lossy(&written);
+        let changed = case::parse(&text, &case_path.to_string_lossy(), &how.set)?;
+        let (before, after) = (Simulation::new(&case), Simulation::new(&changed));
+        if let Some(d) = before.particles.layout_difference(&after.particles) {
+            return Err(Error::Resume(format!(
+                "--set {}: the changed case builds other particles ({d}); a run continues \
+                 only with keys that act from then on: start a new run for this one",
+                how.set.join(" ")
+            )));
+        }
+        // A finished run's last checkpoint comes after its end sample and snapshot, taken
+        // at the last step whether or not it was a sample time: continued to a later end,
+        // the run starts from the checkpoint before it (of the time loop), so that it is the
+        // run a later t_end would have made.
+        let ended = ck.sim.t + 0.5 * ck.sim.dt >= case.time.t_end;
+        let ck = match checkpoint::read_named(dir, "prev.ckpt") {
+            Ok((prev, _))
+                if ended && changed.time.t_end > ck.sim.t && prev.case_hash == ck.case_hash =>
+            {
+                prev
+            }
+            _ => {
+                if ended && changed.time.t_end > ck.sim.t {
+                    tracing::warn!(
+                        "no checkpoint before the end of {}: continued from the end, the last row of \
+                         series.csv (the end sample) stays",
+                        dir.display()
+                    );
+                }
+                ck
+            }
+        };
+        write_atomic(&case_path, changed.to_toml().as_bytes())
+            .map_err(|e| Error::io(&case_path, e))?;
+        tracing::info!(
+            "continuing from t = {:.6e} s with {}",
+            ck.sim.t,
+            how.set.join(", ")
+        );
+        changes.push(runinfo::Change {
+            t: ck.sim.t,
+            step: ck.sim.step,
+            set: how.set.clone(),
+            from: how.from.as_ref().map(|p| p.display().to_string()),
+        });
+        (changed, ck)
+    };
     let sim = Simulation::restore(&case, ck.sim);
     tracing::info!(
         "resuming {} at t = {:.6e} s, step {} from {}",
@@ -417,6 +493,7 @@ pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<Ru
     );
     let w = Writers::resume(&case, &sim, dir, &ck.run)?;
     let mut info = new_info(&case, cfg);
+    info.changes = changes;
     info.steps = sim.steps();
     info.t = sim.time();
     info.write(dir)
@@ -430,6 +507,37 @@ pub fn resume(cfg: &RunConfig, progress: &mut dyn FnMut(&Progress)) -> Result<Ru
         snapped_at_end: ck.run.snapped_at_end,
     };
     drive(&case, cfg, sim, w, clock, info, last, progress)
+}
+
+/// Copies the run directory `from` (its files and `vtk/`) into `to`, which must not hold a
+/// run yet, for a branch of it.
+fn copy_run(from: &Path, to: &Path) -> Result<(), Error> {
+    if !from.join("case.toml").is_file() {
+        return Err(Error::Resume(format!(
+            "{} holds no run (no case.toml)",
+            from.display()
+        )));
+    }
+    if to.join("case.toml").exists() {
+        return Err(Error::Resume(format!(
+            "{} already holds a run: branch into a new directory",
+            to.display()
+        )));
+    }
+    fn copy(from: &Path, to: &Path) -> std::io::Result<()> {
+        std::fs::create_dir_all(to)?;
+        for entry in std::fs::read_dir(from)? {
+            let entry = entry?;
+            let target = to.join(entry.file_name());
+            if entry.file_type()?.is_dir() {
+                copy(&entry.path(), &target)?;
+            } else {
+                std::fs::copy(entry.path(), target)?;
+            }
+        }
+        Ok(())
+    }
+    copy(from, to).map_err(|e| Error::io(to, e))
 }
 
 /// Records in `info` what this call of the time loop did, whichever way it ended: the steps

@@ -147,8 +147,10 @@ fn worst_ratio(reference: &Value, t: &[f64], ours: &[Vec<f64>]) -> (f64, String)
 
 fn load_reference() -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(REFERENCE);
+    // Written once per process: both tests load the reference, side by side.
+    static BLESSED: std::sync::Once = std::sync::Once::new();
     if std::env::var_os("FIBERSPH_BLESS").is_some() {
-        bless(&path);
+        BLESSED.call_once(|| bless(&path));
     }
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
         panic!(

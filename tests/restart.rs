@@ -559,3 +559,118 @@ fn wall_clock_checkpoints_come_while_running() {
     assert!(!checkpoint::dir_of(&dir).join("prev.ckpt").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `resume --set time.t_end=…` continues a finished run to a later end, byte-identical to a
+/// straight run to that end, and records the change in `run.json`; `resume --out` branches a
+/// run with a key of the scheme changed, leaving the source as it was, the branch's rows up to
+/// the checkpoint the source's own and the later ones its own; a key that would build other
+/// particles is refused.
+#[test]
+fn a_run_continues_to_a_later_end_and_branches_with_a_changed_key() {
+    use fibersph::run::Continuation;
+    let with = |t_end: &str| {
+        builtin(
+            "channel",
+            &[
+                "domain.length=0.1",
+                "domain.height=0.04",
+                "domain.dx=2e-3",
+                "output.sample_every=5e-4",
+                "output.vtk_every=0",
+                "output.checkpoint_every=3e-3",
+                t_end,
+            ],
+        )
+    };
+    let continued = |dir: &Path, set: &[&str], from: Option<&Path>| {
+        let how = Continuation {
+            set: set.iter().map(|s| s.to_string()).collect(),
+            from: from.map(Path::to_path_buf),
+        };
+        run::resume_with(&RunConfig::new(dir.to_path_buf(), 1), &how, &mut |_| {})
+    };
+    let straight = tmpdir("continue-straight");
+    run::run(
+        &with("time.t_end=0.01"),
+        &RunConfig::new(straight.clone(), 1),
+        &mut |_| {},
+    )
+    .unwrap();
+    let short = tmpdir("continue-short");
+    run::run(
+        &with("time.t_end=0.005"),
+        &RunConfig::new(short.clone(), 1),
+        &mut |_| {},
+    )
+    .unwrap();
+    let short_series = String::from_utf8(read(&short, "series.csv")).unwrap();
+
+    // A branch with 1.5 times the viscosity from the last checkpoint (t = 5 ms, the end).
+    let branch = tmpdir("continue-branch");
+    continued(
+        &branch,
+        &["time.t_end=0.01", "fluid.viscosity=0.006"],
+        Some(&short),
+    )
+    .unwrap();
+    assert_eq!(
+        String::from_utf8(read(&short, "series.csv")).unwrap(),
+        short_series,
+        "the source is left as it was"
+    );
+    let info: serde_json::Value = serde_json::from_slice(&read(&branch, "run.json")).unwrap();
+    assert_eq!(info["status"], "finished");
+    let change = &info["changes"][0];
+    assert_eq!(change["set"][1], "fluid.viscosity=0.006");
+    assert_eq!(change["from"], short.display().to_string());
+    // From the checkpoint of the time loop at 3 ms, not the end's (after its end sample).
+    let t0 = change["t"].as_f64().unwrap();
+    assert!((t0 - 0.003).abs() < 5e-6, "{change}");
+    let branch_series = String::from_utf8(read(&branch, "series.csv")).unwrap();
+    let straight_series = String::from_utf8(read(&straight, "series.csv")).unwrap();
+    let time = |l: &str| l.split(',').next().unwrap().parse::<f64>().unwrap();
+    let upto = |s: &str| {
+        s.lines()
+            .take_while(|l| l.starts_with('t') || time(l) <= t0 + 1e-9)
+            .count()
+    };
+    let rows = upto(&short_series);
+    assert!(rows > 5, "{rows} rows to the checkpoint");
+    assert_eq!(upto(&branch_series), rows);
+    let head = |s: &str| s.lines().take(rows).map(String::from).collect::<Vec<_>>();
+    assert_eq!(head(&branch_series), head(&short_series));
+    assert_eq!(head(&straight_series), head(&short_series));
+    let after = |s: &str| s.lines().skip(rows).map(String::from).collect::<Vec<_>>();
+    let (b, s) = (after(&branch_series), after(&straight_series));
+    assert_eq!(b.len(), s.len(), "the same sample times");
+    assert!(b.len() > 5);
+    if let Some((x, y)) = b.iter().zip(&s).find(|(x, y)| x == y) {
+        panic!("another viscosity, the same row:\n{x}\n{y}");
+    }
+    let case = String::from_utf8(read(&branch, "case.toml")).unwrap();
+    assert!(case.contains("viscosity = 0.006"), "{case}");
+    // Into a directory that holds a run: refused.
+    let err = continued(&branch, &[], Some(&short)).unwrap_err();
+    assert!(err.to_string().contains("already holds a run"), "{err}");
+
+    // A key that builds other particles: refused, the run untouched.
+    let err = continued(&short, &["domain.dx=2.5e-3"], None).unwrap_err();
+    assert!(err.to_string().contains("builds other particles"), "{err}");
+    assert_eq!(
+        String::from_utf8(read(&short, "series.csv")).unwrap(),
+        short_series
+    );
+
+    // The short run continued in place to the straight run's end: the straight run.
+    continued(&short, &["time.t_end=0.01"], None).unwrap();
+    for f in ["series.csv", "checkpoint/state.ckpt"] {
+        assert!(read(&short, f) == read(&straight, f), "{f} differs");
+    }
+    let info: serde_json::Value = serde_json::from_slice(&read(&short, "run.json")).unwrap();
+    assert_eq!(info["changes"].as_array().unwrap().len(), 1);
+    assert_eq!(info["changes"][0]["set"][0], "time.t_end=0.01");
+    assert!(info["changes"][0]["from"].is_null());
+    for d in [straight, short, branch] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}

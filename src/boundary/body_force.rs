@@ -59,6 +59,13 @@ impl Schedule {
         }
     }
 
+    /// Largest |value| over all time: the schedule holds its last node's value after it, so
+    /// this is the largest |value| at a node. What a case's physics may be sized from without
+    /// depending on when the run is stopped.
+    pub fn max_abs_ever(&self) -> f64 {
+        self.max_abs(f64::INFINITY)
+    }
+
     /// ∫_0^t_end value dt [m/s]: the speed a frictionless fluid would reach.
     pub fn integral(&self, t_end: f64) -> f64 {
         let n = 2000;
@@ -104,6 +111,8 @@ mod tests {
         assert!((g.integral(1.0) - 2.3).abs() < 1e-9);
         assert!((g.max_abs(4.0) - 9.8).abs() < 1e-12);
         assert!((g.max_abs(1.0) - 3.8).abs() < 1e-12);
+        assert!((g.max_abs_ever() - 9.8).abs() < 1e-12);
+        assert_eq!(Schedule::Constant(-2.5).max_abs_ever(), 2.5);
     }
 
     #[test]

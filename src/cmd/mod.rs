@@ -89,18 +89,29 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
     flag
 }
 
-/// `fibersph resume`: the run in `dir` from its newest valid checkpoint.
-pub fn resume(dir: PathBuf, threads: Option<usize>) -> Result<i32> {
+/// `fibersph resume`: the run in `dir` from its newest valid checkpoint, with the keys of
+/// `set` changed, into `out` if given (a branch).
+pub fn resume(
+    dir: PathBuf,
+    set: Vec<String>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+) -> Result<i32> {
     let threads = set_threads(threads)?;
     let mut rep = Reporter::new();
+    let (out_dir, from) = match out {
+        Some(out) => (out, Some(dir)),
+        None => (dir, None),
+    };
     let cfg = RunConfig {
-        out_dir: dir.clone(),
+        out_dir: out_dir.clone(),
         threads,
         interrupt: Some(interrupt_flag()),
     };
-    let result = on_pool(|| run::resume(&cfg, &mut |p| rep.update(p)));
+    let how = run::Continuation { set, from };
+    let result = on_pool(|| run::resume_with(&cfg, &how, &mut |p| rep.update(p)));
     rep.finish();
-    report(result, &dir)
+    report(result, &out_dir)
 }
 
 /// Says how a run ended (the summary on stdout, or the interruption or divergence on

@@ -152,17 +152,19 @@ pub fn write(run_dir: &Path, c: &Checkpoint) -> Result<PathBuf, CheckpointError>
     Ok(cur)
 }
 
+/// Reads the checkpoint `name` (`state.ckpt`, `prev.ckpt`) of `run_dir`.
+pub fn read_named(run_dir: &Path, name: &str) -> Result<(Checkpoint, PathBuf), CheckpointError> {
+    let path = dir_of(run_dir).join(name);
+    let bytes = std::fs::read(&path).map_err(|e| CheckpointError::Io(path.clone(), e))?;
+    decode(&bytes, &path).map(|c| (c, path))
+}
+
 /// Reads the newest valid checkpoint of `run_dir`: `state.ckpt`, or `prev.ckpt` if that one
 /// is missing or damaged (the reason is returned alongside).
 pub fn read_latest(
     run_dir: &Path,
 ) -> Result<(Checkpoint, PathBuf, Option<CheckpointError>), CheckpointError> {
-    let dir = dir_of(run_dir);
-    let read = |name: &str| {
-        let path = dir.join(name);
-        let bytes = std::fs::read(&path).map_err(|e| CheckpointError::Io(path.clone(), e))?;
-        decode(&bytes, &path).map(|c| (c, path))
-    };
+    let read = |name: &str| read_named(run_dir, name);
     match read("state.ckpt") {
         Ok((c, p)) => Ok((c, p, None)),
         Err(e @ CheckpointError::Version { .. }) => Err(e),

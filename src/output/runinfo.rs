@@ -2,7 +2,7 @@
 
 use super::write_atomic;
 use crate::error::Divergence;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -50,6 +50,32 @@ pub struct RunInfo {
     pub peak_memory_bytes: Option<u64>,
     /// The guard that stopped a diverged run.
     pub divergence: Option<Divergence>,
+    /// The case keys changed when the run was resumed (`fibersph resume --set`), oldest
+    /// first, each with the time it was continued from: the rows of `series.csv` before that
+    /// time ran with the keys before the change.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub changes: Vec<Change>,
+}
+
+/// A change of a run's case when it was resumed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Change {
+    /// Simulated time [s] and step of the checkpoint the run was continued from.
+    pub t: f64,
+    pub step: u64,
+    /// The keys set, `KEY=VALUE`.
+    pub set: Vec<String>,
+    /// The run directory it was branched from (`resume --out`), if not its own.
+    pub from: Option<String>,
+}
+
+/// The changes recorded in `dir/run.json`, if it holds any (an older or damaged file: none).
+pub fn recorded_changes(dir: &Path) -> Vec<Change> {
+    std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| serde_json::from_value(v.get("changes")?.clone()).ok())
+        .unwrap_or_default()
 }
 
 impl RunInfo {
