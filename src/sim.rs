@@ -855,11 +855,14 @@ impl Simulation {
     fn shift_particles(&mut self, dt: f64) {
         use crate::fluid::shifting;
         let length = self.case.domain.length;
+        let reach = shifting::band_reach(self.case.fluid.shifting_band, self.case.h());
         shifting::gradients(
             &self.model,
             &self.pairs,
             &self.particles,
             length,
+            self.case.domain.height,
+            reach,
             self.case.fluid.shifting > 0.0,
             &mut self.shift_buf,
         );
@@ -888,12 +891,12 @@ impl Simulation {
                 if *kind != Kind::Fluid {
                     return;
                 }
-                let g = &grad[i];
-                let speed = vx.hypot(*vy);
                 let w = shifting::band_factor(band, h, y.min(height - *y));
                 if w == 0.0 {
                     return;
                 }
+                let g = &grad[i];
+                let speed = vx.hypot(*vy);
                 let ([sx, sy], fa) = shifting::shift(a, pb, h, speed, *rho, dt, [g[0], g[1]]);
                 let (sx, sy) = (w * sx, w * sy);
                 *x = wrap(*x + sx, length);

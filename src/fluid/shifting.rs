@@ -43,19 +43,51 @@ pub type Gradients = [f64; 8];
 /// ⊗ ∇_a W_ab of every particle into `out` (over the pair list, with the mirror images of the
 /// walls: an image has its particle's density and the no-slip velocity −u); `length` is the
 /// period in x [m]. With `velocity` false the velocity gradient is left at zero (it is used
-/// only by the Skillen part of the shift), and the pass does half the work.
+/// only by the Skillen part of the shift), and the pass does half the work. Only the
+/// particles within `reach` [m] of a wall (y or height − y below it; the band of
+/// [`band_factor`] and its fall-off, or everywhere with `f64::INFINITY`) are summed: a pair of
+/// two particles beyond it is skipped and their entries are left partial. The entries within
+/// it are the same to the bit as those of a pass over every pair.
+#[allow(clippy::too_many_arguments)]
 pub fn gradients(
     m: &FluidModel,
     pairs: &PairBands,
     p: &Particles,
     length: f64,
+    height: f64,
+    reach: f64,
     velocity: bool,
     out: &mut Vec<Gradients>,
 ) {
+    let within = Within { height, reach };
     if velocity {
-        gradients_first::<8>(m, pairs, p, length, out)
+        gradients_first::<8>(m, pairs, p, length, within, out)
     } else {
-        gradients_first::<4>(m, pairs, p, length, out)
+        gradients_first::<4>(m, pairs, p, length, within, out)
+    }
+}
+
+/// Which particles the shift moves: those within `reach` of a wall of the channel of
+/// `height`.
+#[derive(Clone, Copy)]
+struct Within {
+    height: f64,
+    reach: f64,
+}
+
+impl Within {
+    fn holds(self, y: f64) -> bool {
+        y.min(self.height - y) < self.reach
+    }
+}
+
+/// The distance from a wall [m] within which [`band_factor`] is above zero: band + 2h, or
+/// everywhere (infinity) without a band.
+pub fn band_reach(band: f64, h: f64) -> f64 {
+    if band <= 0.0 {
+        f64::INFINITY
+    } else {
+        band + 2.0 * h
     }
 }
 
@@ -66,6 +98,7 @@ fn gradients_first<const N: usize>(
     pairs: &PairBands,
     p: &Particles,
     length: f64,
+    within: Within,
     out: &mut Vec<Gradients>,
 ) {
     out.clear();
@@ -92,8 +125,12 @@ fn gradients_first<const N: usize>(
         for a in band.start..band.end {
             let mut acc = [0.0; 8];
             let va = volume(a);
+            let a_within = within.holds(y[a]);
             for &e in band.partners(a) {
                 let b = (e & INDEX) as usize;
+                if !a_within && !within.holds(y[b]) {
+                    continue;
+                }
                 let dx = min_image(x[a] - x[b], length);
                 let dy = y[a] - y[b];
                 let r = (dx * dx + dy * dy).sqrt();
@@ -117,7 +154,7 @@ fn gradients_first<const N: usize>(
                     acc[k] += ta[k];
                 }
             }
-            if let Some(walls) = &m.mirror {
+            if let (true, Some(walls)) = (a_within, &m.mirror) {
                 for &e in band.images(a) {
                     let b = (e & INDEX) as usize;
                     let dx = min_image(x[a] - x[b], length);
