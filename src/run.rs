@@ -451,7 +451,7 @@ pub fn resume_with(
         // the run starts from the checkpoint before it (of the time loop), so that it is the
         // run a later t_end would have made.
         let ended = ck.sim.t + 0.5 * ck.sim.dt >= case.time.t_end;
-        let ck = match checkpoint::read_named(dir, "prev.ckpt") {
+        let mut ck = match checkpoint::read_named(dir, "prev.ckpt") {
             Ok((prev, _))
                 if ended && changed.time.t_end > ck.sim.t && prev.case_hash == ck.case_hash =>
             {
@@ -468,6 +468,28 @@ pub fn resume_with(
                 ck
             }
         };
+        // A changed output interval takes effect at its next multiple after the checkpoint
+        // (an interval that was 0, off, would otherwise never come due).
+        let (t, was, now) = (ck.sim.t, &case.output, &changed.output);
+        let next = |every: f64| {
+            if every > 0.0 {
+                ((t / every).floor() + 1.0) * every
+            } else {
+                f64::INFINITY
+            }
+        };
+        if now.sample_every != was.sample_every {
+            ck.run.next_sample = next(now.sample_every);
+        }
+        if now.vtk_every != was.vtk_every {
+            ck.run.next_vtk = next(now.vtk_every);
+        }
+        if now.checkpoint_every != was.checkpoint_every {
+            ck.run.next_checkpoint = match now.checkpoint_every {
+                CheckpointEvery::Simulated(v) => next(v),
+                CheckpointEvery::Wall(_) => f64::INFINITY,
+            };
+        }
         write_atomic(&case_path, changed.to_toml().as_bytes())
             .map_err(|e| Error::io(&case_path, e))?;
         tracing::info!(

@@ -609,10 +609,19 @@ fn a_run_continues_to_a_later_end_and_branches_with_a_changed_key() {
     let branch = tmpdir("continue-branch");
     continued(
         &branch,
-        &["time.t_end=0.01", "fluid.viscosity=0.006"],
+        &[
+            "time.t_end=0.01",
+            "fluid.viscosity=0.006",
+            "output.vtk_every=2e-3",
+        ],
         Some(&short),
     )
     .unwrap();
+    // Snapshots switched on at the branch: due from the next multiple, 4 / 6 / 8 / 10 ms
+    // (after the one of the start).
+    let pvd = String::from_utf8(read(&branch, "vtk/fluid.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 5, "{pvd}");
+    assert!(branch.join("vtk/fluid_000004.vtp").is_file());
     assert_eq!(
         String::from_utf8(read(&short, "series.csv")).unwrap(),
         short_series,
