@@ -789,10 +789,8 @@ impl Simulation {
     /// a fiber's neighbourhood, is left as the paper's scheme has it. Serial, in storage
     /// order (the same on any number of threads); nothing if either part is empty.
     fn correct_band_volume(&mut self) {
-        let band = self.case.fluid.shifting_band;
-        let (h, height) = (self.case.h(), self.case.domain.height);
-        let in_band =
-            |y: f64| crate::fluid::shifting::band_factor(band, h, y.min(height - y)) > 0.0;
+        let band = self.wall_band();
+        let in_band = |y: f64| band.holds(y);
         let (rho0, c2, p0) = (self.model.rho0, self.model.c2, self.model.p0);
         let p = &mut self.particles;
         let (mut v_band, mut n_band, mut v_rest, mut n_rest) = (0.0, 0usize, 0.0, 0usize);
@@ -849,20 +847,28 @@ impl Simulation {
         self.volume_buf.iter().sum()
     }
 
+    /// The wall layers where the shift acts (`fluid.shifting_band`).
+    fn wall_band(&self) -> crate::fluid::shifting::WallBand {
+        crate::fluid::shifting::WallBand {
+            width: self.case.fluid.shifting_band,
+            h: self.case.h(),
+            height: self.case.domain.height,
+        }
+    }
+
     /// Moves the fluid particles by the shifting of [`crate::fluid::shifting`] for a step of
     /// `dt` [s], their density and velocity corrected to the new position (the pair list's
     /// skin check sees the move at the next drift).
     fn shift_particles(&mut self, dt: f64) {
         use crate::fluid::shifting;
         let length = self.case.domain.length;
-        let reach = shifting::band_reach(self.case.fluid.shifting_band, self.case.h());
+        let band = self.wall_band();
         shifting::gradients(
             &self.model,
             &self.pairs,
             &self.particles,
             length,
-            self.case.domain.height,
-            reach,
+            band,
             self.case.fluid.shifting > 0.0,
             &mut self.shift_buf,
         );
@@ -872,7 +878,6 @@ impl Simulation {
             self.case.h(),
         );
         let height = self.case.domain.height;
-        let band = self.case.fluid.shifting_band;
         let grad = &self.shift_buf;
         let p = &mut self.particles;
         (
@@ -891,7 +896,7 @@ impl Simulation {
                 if *kind != Kind::Fluid {
                     return;
                 }
-                let w = shifting::band_factor(band, h, y.min(height - *y));
+                let w = band.factor(*y);
                 if w == 0.0 {
                     return;
                 }

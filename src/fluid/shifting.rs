@@ -44,50 +44,47 @@ pub type Gradients = [f64; 8];
 /// walls: an image has its particle's density and the no-slip velocity −u); `length` is the
 /// period in x [m]. With `velocity` false the velocity gradient is left at zero (it is used
 /// only by the Skillen part of the shift), and the pass does half the work. Only the
-/// particles within `reach` [m] of a wall (y or height − y below it; the band of
-/// [`band_factor`] and its fall-off, or everywhere with `f64::INFINITY`) are summed: a pair of
-/// two particles beyond it is skipped and their entries are left partial. The entries within
-/// it are the same to the bit as those of a pass over every pair.
-#[allow(clippy::too_many_arguments)]
+/// particles the shift moves (`band`: [`WallBand::holds`]) are summed: a pair of two
+/// particles outside it is skipped and their entries are left partial. The entries of the
+/// particles it holds are the same to the bit as those of a pass over every pair.
 pub fn gradients(
     m: &FluidModel,
     pairs: &PairBands,
     p: &Particles,
     length: f64,
-    height: f64,
-    reach: f64,
+    band: WallBand,
     velocity: bool,
     out: &mut Vec<Gradients>,
 ) {
-    let within = Within { height, reach };
     if velocity {
-        gradients_first::<8>(m, pairs, p, length, within, out)
+        gradients_first::<8>(m, pairs, p, length, band, out)
     } else {
-        gradients_first::<4>(m, pairs, p, length, within, out)
+        gradients_first::<4>(m, pairs, p, length, band, out)
     }
 }
 
-/// Which particles the shift moves: those within `reach` of a wall of the channel of
-/// `height`.
-#[derive(Clone, Copy)]
-struct Within {
-    height: f64,
-    reach: f64,
+/// The layers next to the walls y = 0 and y = `height` where the shift acts
+/// (`fluid.shifting_band`): `width` [m] (0 = everywhere) and the smoothing length `h` [m] of
+/// the fall-off.
+#[derive(Debug, Clone, Copy)]
+pub struct WallBand {
+    pub width: f64,
+    pub h: f64,
+    pub height: f64,
 }
 
-impl Within {
-    fn holds(self, y: f64) -> bool {
-        y.min(self.height - y) < self.reach
+impl WallBand {
+    /// The factor on the shift of a particle at height `y` ([`band_factor`] at its distance
+    /// from the nearer wall).
+    #[inline]
+    pub fn factor(self, y: f64) -> f64 {
+        band_factor(self.width, self.h, y.min(self.height - y))
     }
-}
 
-/// The distance from a wall [m] within which [`band_factor`] is above zero: band + 2h, or
-/// everywhere (infinity) without a band.
-pub fn band_reach(band: f64, h: f64) -> f64 {
-    if band <= 0.0 {
-        f64::INFINITY
-    } else {
-        band + 2.0 * h
+    /// Whether the shift moves a particle at height `y` (its factor is above zero).
+    #[inline]
+    pub fn holds(self, y: f64) -> bool {
+        self.factor(y) > 0.0
     }
 }
 
@@ -98,7 +95,7 @@ fn gradients_first<const N: usize>(
     pairs: &PairBands,
     p: &Particles,
     length: f64,
-    within: Within,
+    within: WallBand,
     out: &mut Vec<Gradients>,
 ) {
     out.clear();
