@@ -438,8 +438,8 @@ pub fn resume_with(
     } else {
         let text = String::from_utf8_lossy(&written);
         let changed = case::parse(&text, &case_path.to_string_lossy(), &how.set)?;
-        let (before, after) = (Simulation::new(&case), Simulation::new(&changed));
-        if let Some(d) = before.particles.layout_difference(&after.particles) {
+        let before = Simulation::initial_particles(&case);
+        if let Some(d) = before.layout_difference(&Simulation::initial_particles(&changed)) {
             return Err(Error::Resume(format!(
                 "--set {}: the changed case builds other particles ({d}); a run continues \
                  only with keys that act from then on: start a new run for this one",
@@ -450,15 +450,12 @@ pub fn resume_with(
         // at the last step whether or not it was a sample time: continued to a later end,
         // the run starts from the checkpoint before it (of the time loop), so that it is the
         // run a later t_end would have made.
-        let ended = ck.sim.t + 0.5 * ck.sim.dt >= case.time.t_end;
+        let extended =
+            ck.sim.t + 0.5 * ck.sim.dt >= case.time.t_end && changed.time.t_end > ck.sim.t;
         let mut ck = match checkpoint::read_named(dir, "prev.ckpt") {
-            Ok((prev, _))
-                if ended && changed.time.t_end > ck.sim.t && prev.case_hash == ck.case_hash =>
-            {
-                prev
-            }
+            Ok((prev, _)) if extended && prev.case_hash == ck.case_hash => prev,
             _ => {
-                if ended && changed.time.t_end > ck.sim.t {
+                if extended {
                     tracing::warn!(
                         "no checkpoint before the end of {}: continued from the end, the last row of \
                          series.csv (the end sample) stays",

@@ -226,6 +226,18 @@ impl Simulation {
     /// ((i+½)dx, (j+½)dx), walls on `walls.rows` rows outside y ∈ [0, H]) and evaluates the
     /// initial rates.
     pub fn new(case: &Case) -> Self {
+        let (p, fibers) = Self::create_particles(case);
+        Self::build(case, p, fibers)
+    }
+
+    /// The particles `case` starts from, as [`Simulation::new`] creates them (fluid lattice,
+    /// wall rows, fibers; before any sort), without the rest of a simulation.
+    pub fn initial_particles(case: &Case) -> Particles {
+        Self::create_particles(case).0
+    }
+
+    /// The fluid lattice, the wall rows and the fibers' particles of `case`, and its fibers.
+    fn create_particles(case: &Case) -> (Particles, Fibers) {
         let d = &case.domain;
         let (nx, ny) = case.fluid_lattice();
         let dx = d.dx;
@@ -254,7 +266,7 @@ impl Simulation {
             }
         }
         let fibers = Fibers::create(case, &mut p);
-        Self::build(case, p, fibers)
+        (p, fibers)
     }
 
     /// Sets up a simulation from given fluid and wall particles (positions inside the domain,

@@ -589,23 +589,17 @@ fn a_run_continues_to_a_later_end_and_branches_with_a_changed_key() {
         };
         run::resume_with(&RunConfig::new(dir.to_path_buf(), 1), &how, &mut |_| {})
     };
-    let straight = tmpdir("continue-straight");
-    run::run(
-        &with("time.t_end=0.01"),
-        &RunConfig::new(straight.clone(), 1),
-        &mut |_| {},
-    )
-    .unwrap();
-    let short = tmpdir("continue-short");
-    run::run(
-        &with("time.t_end=0.005"),
-        &RunConfig::new(short.clone(), 1),
-        &mut |_| {},
-    )
-    .unwrap();
+    let ran = |t_end: &str, tag: &str| {
+        let dir = tmpdir(tag);
+        run::run(&with(t_end), &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
+        dir
+    };
+    let straight = ran("time.t_end=0.01", "continue-straight");
+    let short = ran("time.t_end=0.005", "continue-short");
     let short_series = String::from_utf8(read(&short, "series.csv")).unwrap();
 
-    // A branch with 1.5 times the viscosity from the last checkpoint (t = 5 ms, the end).
+    // A branch with 1.5 times the viscosity, continued to a later end: from the checkpoint of
+    // the time loop at 3 ms, the one before the end's.
     let branch = tmpdir("continue-branch");
     continued(
         &branch,
