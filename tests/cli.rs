@@ -184,6 +184,22 @@ fn run_writes_the_contract_files() {
     // Snapshots at 0, 2, 4 ms and the end; the .pvd lists them all.
     let pvd = std::fs::read_to_string(dir.join("vtk/fluid.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 4, "{pvd}");
+    // A second run into the same directory is refused before it writes anything, and says
+    // how to continue the run instead.
+    let series = std::fs::read(dir.join("series.csv")).unwrap();
+    let again = bin()
+        .args(["run", "channel", "--out"])
+        .arg(&dir)
+        .args(["--set", "domain.dx=2e-3", "--set", "time.t_end=0.002"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("already holds a run (status finished") && err.contains("fibersph resume"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(dir.join("series.csv")).unwrap(), series);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -56,6 +56,7 @@ pub fn run(
         let stamp = runinfo::now_utc().replace(['-', ':'], "");
         PathBuf::from("runs").join(format!("{name}-{stamp}"))
     });
+    refuse_a_run_directory(&out_dir)?;
     tracing::info!(
         "running {} with {} thread(s) into {}",
         loaded.source_name,
@@ -71,6 +72,34 @@ pub fn run(
     let result = on_pool(|| run::run(&case, &cfg, &mut |p| rep.update(p)));
     rep.finish();
     report(result, &out_dir)
+}
+
+/// A new run is not written into a directory that holds one: its files would be overwritten
+/// and mixed with the old run's (a divergence snapshot, checkpoints, snapshots past the new
+/// end). The message says how to continue or branch the old run instead.
+fn refuse_a_run_directory(dir: &Path) -> Result<()> {
+    if !dir.join("case.toml").exists() && !dir.join("run.json").exists() {
+        return Ok(());
+    }
+    let info = std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let state = match info {
+        Some(i) => format!(
+            " (status {}, t = {} s of {} s)",
+            i["status"].as_str().unwrap_or("unknown"),
+            i["t"],
+            i["t_end"]
+        ),
+        None => String::new(),
+    };
+    let d = dir.display();
+    bail!(
+        "{d} already holds a run{state}; a new run there would overwrite it. Continue it with \
+         `fibersph resume {d}` (with `--set time.t_end=...` to run on), branch it with \
+         `fibersph resume {d} --out NEW [--set KEY=VALUE]`, or choose another --out \
+         (or remove the directory)"
+    )
 }
 
 /// The flag a first Ctrl-C or SIGTERM sets (the run then checkpoints and stops); a second one
