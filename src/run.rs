@@ -288,6 +288,7 @@ fn new_info(case: &Case, cfg: &RunConfig) -> RunInfo {
         peak_memory_bytes: None,
         divergence: None,
         changes: Vec::new(),
+        segments: Vec::new(),
     }
 }
 
@@ -304,7 +305,13 @@ pub fn run(
     std::fs::create_dir_all(dir.join("vtk")).map_err(|e| Error::io(dir, e))?;
     write_atomic(&dir.join("case.toml"), case.to_toml().as_bytes())
         .map_err(|e| Error::io(dir.join("case.toml"), e))?;
-    let info = new_info(case, cfg);
+    let mut info = new_info(case, cfg);
+    info.segments.push(runinfo::Segment {
+        t: 0.0,
+        step: 0,
+        git_hash: info.git_hash.clone(),
+        started: info.started.clone(),
+    });
     info.write(dir)
         .map_err(|e| Error::io(dir.join("run.json"), e))?;
     let derived = case.derived();
@@ -433,6 +440,7 @@ pub fn resume_with(
         )));
     }
     let mut changes = runinfo::recorded_changes(dir);
+    let mut segments = runinfo::recorded_segments(dir);
     let (case, ck) = if how.set.is_empty() {
         (case, ck)
     } else {
@@ -513,6 +521,24 @@ pub fn resume_with(
     let w = Writers::resume(&case, &sim, dir, &ck.run)?;
     let mut info = new_info(&case, cfg);
     info.changes = changes;
+    let before = segments.last().and_then(|s| s.git_hash.clone());
+    if let (Some(was), Some(now)) = (&before, &info.git_hash) {
+        if was != now || now.ends_with("-dirty") {
+            tracing::warn!(
+                "{} ran to t = {:.6e} s with build {was}, this is {now}: its results from here \
+                 on are this build's (run.json's `segments` records both)",
+                dir.display(),
+                sim.time()
+            );
+        }
+    }
+    segments.push(runinfo::Segment {
+        t: sim.time(),
+        step: sim.steps(),
+        git_hash: info.git_hash.clone(),
+        started: info.started.clone(),
+    });
+    info.segments = segments;
     info.steps = sim.steps();
     info.t = sim.time();
     info.write(dir)

@@ -48,6 +48,16 @@ fn straight_vs_resumed(case: &Case, stop_at: u64, tag: &str, files: &[&str]) {
     pool.install(|| run::resume(&RunConfig::new(b.clone(), 2), &mut |_| {}).unwrap());
     let info: serde_json::Value = serde_json::from_slice(&read(&b, "run.json")).unwrap();
     assert_eq!(info["status"], "finished");
+    // Two segments, the start and the resume at the interrupted step, each with its build.
+    let segments = info["segments"].as_array().unwrap();
+    assert_eq!(segments.len(), 2, "{segments:?}");
+    assert_eq!(
+        (segments[0]["t"].as_f64(), segments[0]["step"].as_u64()),
+        (Some(0.0), Some(0))
+    );
+    assert_eq!(segments[1]["step"].as_u64(), Some(stop_at));
+    assert!(segments[1]["t"].as_f64().unwrap() > 0.0);
+    assert_eq!(segments[1]["git_hash"], info["git_hash"]);
 
     assert!(
         read(&a, "checkpoint/state.ckpt") == read(&b, "checkpoint/state.ckpt"),

@@ -55,6 +55,30 @@ pub struct RunInfo {
     /// time ran with the keys before the change.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub changes: Vec<Change>,
+    /// The pieces of the run, oldest first: the start and every resume, each with the build
+    /// that ran it from there (a run resumed by another build mixes two builds' results).
+    pub segments: Vec<Segment>,
+}
+
+/// One piece of a run: from its start or a resume on, by one build.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    /// Simulated time [s] and step it started from (0 for the run's start).
+    pub t: f64,
+    pub step: u64,
+    /// The build's git commit (with "-dirty" for uncommitted changes), if known.
+    pub git_hash: Option<String>,
+    /// When it started, UTC, ISO 8601.
+    pub started: String,
+}
+
+/// The segments recorded in `dir/run.json` (an older or damaged file: none).
+pub fn recorded_segments(dir: &Path) -> Vec<Segment> {
+    std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| serde_json::from_value(v.get("segments")?.clone()).ok())
+        .unwrap_or_default()
 }
 
 /// A change of a run's case when it was resumed.
