@@ -382,6 +382,13 @@ pub struct Fluid {
     /// fiber's neighbourhood (docs/fluid-fidelity.md).
     #[serde(default)]
     pub shifting_band: f64,
+    /// With a `shifting_band`: the shift acts in the bulk too, everywhere farther than this
+    /// distance from every fiber particle [m] (rising linearly to full over the next 2h),
+    /// so that the wake is kept in order while a fiber's neighbourhood keeps the paper's
+    /// scheme; `volume_correction_in_band` still holds the wall band alone. Default 0 (off:
+    /// the band only). Range 0 or [2h, height/2].
+    #[serde(default)]
+    pub shifting_fiber_clearance: f64,
     /// Uniform offset P0 added to the pressure of Eq. (11) [Pa], P = c²(ρ − ρ0) + P0: it
     /// enters the momentum equation (unlike `background_pressure`). A uniform pressure moves
     /// nothing in the continuum; in SPH it does, both ways: the one-step drag of a disordered
@@ -701,6 +708,7 @@ impl Default for Fluid {
             shifting: 0.0,
             background_pressure: 0.0,
             shifting_band: 0.0,
+            shifting_fiber_clearance: 0.0,
             pressure_offset: 0.0,
             volume_correction: false,
             volume_correction_in_band: false,
@@ -1064,6 +1072,27 @@ impl Case {
                     "allowed range [0, height/2 = {half}] m: the width of the band next to each \
                      wall where the shifting acts, 0 for everywhere"
                 ),
+            ));
+        }
+        let clearance = f.shifting_fiber_clearance;
+        let h = self.h();
+        if clearance != 0.0 && !(clearance >= 2.0 * h && clearance <= half) {
+            return Err(c.fail(
+                "fluid.shifting_fiber_clearance",
+                clearance,
+                format!(
+                    "allowed: 0 (off) or [2h = {:.3e}, height/2 = {half}] m, the distance from \
+                     every fiber particle beyond which the shift acts in the bulk",
+                    2.0 * h
+                ),
+            ));
+        }
+        if clearance > 0.0 && f.shifting_band <= 0.0 {
+            return Err(c.fail(
+                "fluid.shifting_fiber_clearance",
+                clearance,
+                "allowed only with fluid.shifting_band > 0 (without a band the shift acts \
+                 everywhere already)",
             ));
         }
         let p0_max = f.density * f.sound_speed * f.sound_speed;

@@ -178,6 +178,8 @@ pub struct Simulation {
     wall_buf: Vec<walls::WallState>,
     /// The gradients of the particle shifting (scratch).
     shift_buf: Vec<crate::fluid::shifting::Gradients>,
+    /// The factor on each particle's shift (`shifting::shift_weights`), per step.
+    shift_weight: Vec<f64>,
     /// The volumes of the storage chunks of the volume correction (scratch).
     volume_buf: Vec<f64>,
     /// The volume the correction holds, Σ m/ρ of the SPH particles as set up [m² per m of
@@ -327,6 +329,7 @@ impl Simulation {
             scratch: PermuteScratch::default(),
             wall_buf: Vec::new(),
             shift_buf: Vec::new(),
+            shift_weight: Vec::new(),
             volume_buf: Vec::new(),
             volume_target: 0.0,
             rates: Vec::new(),
@@ -874,13 +877,19 @@ impl Simulation {
     fn shift_particles(&mut self, dt: f64) {
         use crate::fluid::shifting;
         let length = self.case.domain.length;
-        let band = self.wall_band();
+        shifting::shift_weights(
+            self.wall_band(),
+            self.case.fluid.shifting_fiber_clearance,
+            &self.particles,
+            length,
+            &mut self.shift_weight,
+        );
         shifting::gradients(
             &self.model,
             &self.pairs,
             &self.particles,
             length,
-            band,
+            &self.shift_weight,
             self.case.fluid.shifting > 0.0,
             &mut self.shift_buf,
         );
@@ -890,7 +899,7 @@ impl Simulation {
             self.case.h(),
         );
         let height = self.case.domain.height;
-        let grad = &self.shift_buf;
+        let (grad, weight) = (&self.shift_buf, &self.shift_weight);
         let p = &mut self.particles;
         (
             &mut p.x,
@@ -905,11 +914,8 @@ impl Simulation {
             .enumerate()
             .with_min_len(CHUNK)
             .for_each(|(i, (x, y, vx, vy, rho, inv_rho, kind))| {
-                if *kind != Kind::Fluid {
-                    return;
-                }
-                let w = band.factor(*y);
-                if w == 0.0 {
+                let w = weight[i];
+                if *kind != Kind::Fluid || w == 0.0 {
                     return;
                 }
                 let g = &grad[i];

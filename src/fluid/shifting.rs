@@ -44,23 +44,101 @@ pub type Gradients = [f64; 8];
 /// walls: an image has its particle's density and the no-slip velocity −u); `length` is the
 /// period in x [m]. With `velocity` false the velocity gradient is left at zero (it is used
 /// only by the Skillen part of the shift), and the pass does half the work. Only the
-/// particles the shift moves (`band`: [`WallBand::holds`]) are summed: a pair of two
-/// particles outside it is skipped and their entries are left partial. The entries of the
-/// particles it holds are the same to the bit as those of a pass over every pair.
+/// particles the shift moves (`weight` above zero, [`shift_weights`]) are summed: a pair of
+/// two particles it does not move is skipped and their entries are left partial. The entries
+/// of the particles it moves are the same to the bit as those of a pass over every pair.
 pub fn gradients(
     m: &FluidModel,
     pairs: &PairBands,
     p: &Particles,
     length: f64,
-    band: WallBand,
+    weight: &[f64],
     velocity: bool,
     out: &mut Vec<Gradients>,
 ) {
     if velocity {
-        gradients_first::<8>(m, pairs, p, length, band, out)
+        gradients_first::<8>(m, pairs, p, length, weight, out)
     } else {
-        gradients_first::<4>(m, pairs, p, length, band, out)
+        gradients_first::<4>(m, pairs, p, length, weight, out)
     }
+}
+
+/// The factor on the shift of every particle into `out`: the wall band's
+/// ([`WallBand::factor`]) and, with a fiber clearance `clearance` > 0 [m]
+/// (`fluid.shifting_fiber_clearance`), the larger of that and the bulk's, 0 within
+/// `clearance` of the nearest fiber particle and rising linearly to 1 over the next 2h
+/// ([`clearance_factor`]). Only fluid particles are shifted; the others get 0. `length` is
+/// the period in x [m].
+pub fn shift_weights(
+    band: WallBand,
+    clearance: f64,
+    p: &Particles,
+    length: f64,
+    out: &mut Vec<f64>,
+) {
+    use crate::particles::Kind;
+    use rayon::prelude::*;
+    out.resize(p.len(), 0.0);
+    // The fiber particles and the box around them (x relative to the first one, across the
+    // period) beyond which no fluid particle is within reach.
+    let reach = clearance + 2.0 * band.h;
+    let fiber: Vec<(f64, f64)> = if clearance > 0.0 {
+        (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fiber)
+            .map(|i| (p.x[i], p.y[i]))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let x0 = fiber.first().map_or(0.0, |f| f.0);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &(x, y) in &fiber {
+        let rx = min_image(x - x0, length);
+        lo = [lo[0].min(rx), lo[1].min(y)];
+        hi = [hi[0].max(rx), hi[1].max(y)];
+    }
+    let (x, y, kind) = (&p.x, &p.y, &p.kind);
+    out.par_iter_mut()
+        .enumerate()
+        .with_min_len(4096)
+        .for_each(|(i, w)| {
+            if kind[i] != Kind::Fluid {
+                *w = 0.0;
+                return;
+            }
+            let wall = band.factor(y[i]);
+            if clearance <= 0.0 {
+                *w = wall;
+                return;
+            }
+            let rx = min_image(x[i] - x0, length);
+            let outside = rx < lo[0] - reach
+                || rx > hi[0] + reach
+                || y[i] < lo[1] - reach
+                || y[i] > hi[1] + reach;
+            let bulk = if outside {
+                1.0
+            } else {
+                let d2 = fiber
+                    .iter()
+                    .map(|&(fx, fy)| {
+                        let dx = min_image(x[i] - fx, length);
+                        let dy = y[i] - fy;
+                        dx * dx + dy * dy
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                clearance_factor(clearance, band.h, d2.sqrt())
+            };
+            *w = wall.max(bulk);
+        });
+}
+
+/// The bulk's factor on the shift at distance `d` [m] from the nearest fiber particle for a
+/// clearance `clearance` [m] and smoothing length `h` [m]: 0 within the clearance, rising
+/// linearly to 1 over the next 2h.
+#[inline]
+pub fn clearance_factor(clearance: f64, h: f64, d: f64) -> f64 {
+    ((d - clearance) / (2.0 * h)).clamp(0.0, 1.0)
 }
 
 /// The layers next to the walls y = 0 and y = `height` where the shift acts
@@ -95,7 +173,7 @@ fn gradients_first<const N: usize>(
     pairs: &PairBands,
     p: &Particles,
     length: f64,
-    within: WallBand,
+    weight: &[f64],
     out: &mut Vec<Gradients>,
 ) {
     out.clear();
@@ -122,10 +200,10 @@ fn gradients_first<const N: usize>(
         for a in band.start..band.end {
             let mut acc = [0.0; 8];
             let va = volume(a);
-            let a_within = within.holds(y[a]);
+            let a_within = weight[a] > 0.0;
             for &e in band.partners(a) {
                 let b = (e & INDEX) as usize;
-                if !a_within && !within.holds(y[b]) {
+                if !a_within && weight[b] <= 0.0 {
                     continue;
                 }
                 let dx = min_image(x[a] - x[b], length);
@@ -233,6 +311,49 @@ mod tests {
         assert!((band_factor(5e-3, h, 6e-3) - 0.5).abs() < 1e-12);
         assert_eq!(band_factor(5e-3, h, 7e-3), 0.0);
         assert_eq!(band_factor(5e-3, h, 0.04), 0.0);
+    }
+
+    #[test]
+    fn the_fiber_clearance_keeps_the_shift_out_of_a_fibers_neighbourhood() {
+        use crate::particles::{Kind, Particles};
+        let h = 1e-3;
+        assert_eq!(clearance_factor(5e-3, h, 4e-3), 0.0);
+        assert_eq!(clearance_factor(5e-3, h, 5e-3), 0.0);
+        assert!((clearance_factor(5e-3, h, 6e-3) - 0.5).abs() < 1e-12);
+        assert_eq!(clearance_factor(5e-3, h, 7e-3), 1.0);
+        // A fiber particle at (0.099, 0.045) in a 0.1 m period and fluid around it, across
+        // the period too; a band of 2 mm at the walls (height 0.09 m).
+        let mut p = Particles::default();
+        p.push(Kind::Fiber, 0.099, 0.045, 1e-3, 1000.0, 1.0);
+        for (x, y) in [
+            (0.099, 0.0475),
+            (0.001, 0.045),
+            (0.003, 0.045),
+            (0.099, 0.06),
+            (0.05, 0.001),
+            (0.05, 0.045),
+        ] {
+            p.push(Kind::Fluid, x, y, 1e-3, 1000.0, 1.0);
+        }
+        let band = WallBand {
+            width: 2e-3,
+            h,
+            height: 0.09,
+        };
+        let mut w = Vec::new();
+        shift_weights(band, 3e-3, &p, 0.1, &mut w);
+        // The fiber itself, 2.5 mm from it, 2 mm from it across the period: nothing; 4 mm
+        // across the period: half; far off, in the band and in the bulk: full.
+        let want = [0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0];
+        for (i, (got, want)) in w.iter().zip(want).enumerate() {
+            assert!(
+                (got - want).abs() < 1e-9,
+                "particle {i}: {got} against {want}"
+            );
+        }
+        // Without a clearance, the band alone.
+        shift_weights(band, 0.0, &p, 0.1, &mut w);
+        assert_eq!(w, vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
     }
 
     #[test]
