@@ -431,3 +431,85 @@ fn the_volume_correction_in_the_band_keeps_a_fibers_drag() {
         "impulse by 0.15 s [N s/m]: paper {paper:.4}, in the band {in_band:.4}, whole fluid {whole:.4}"
     );
 }
+
+/// `fluid.shifting_fiber_clearance`: over one step (the shift comes last in a step) the bulk
+/// is shifted beyond the clearance and not within it. The 3.3 cm fiber in a 60 × 60 mm
+/// channel at dx = 2 mm, the fluid lattice disordered by ±0.1 dx, a 4 mm wall band, once
+/// without and once with a 10 mm clearance: the particles within 10 mm of the fiber (and
+/// outside the band) stand where the band alone leaves them, to the bit; most of the bulk
+/// beyond 10 mm + 2h moved.
+#[test]
+fn the_fiber_clearance_shifts_the_bulk_and_leaves_the_fibers_neighbourhood() {
+    use fibersph::particles::Kind;
+    use fibersph::sim::Simulation;
+    let one_step = |clearance: &str| {
+        let case = builtin(
+            "paper-flex-3.3",
+            &[
+                "domain.dx=2e-3",
+                "domain.length=0.06",
+                "domain.height=0.06",
+                "fiber.0.center=[0.03, 0.03]",
+                "porous.enabled=false",
+                "fluid.background_pressure=4e7",
+                "fluid.shifting_band=4e-3",
+                clearance,
+            ],
+        );
+        let mut p = Simulation::initial_particles(&case);
+        let mut seed: u64 = 7;
+        let dx = case.domain.dx;
+        for i in 0..p.len() {
+            if p.kind[i] == Kind::Fluid {
+                for v in [&mut p.x[i], &mut p.y[i]] {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    *v += ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2 * dx;
+                }
+            }
+        }
+        let mut sim = Simulation::from_particles(&case, p);
+        sim.step().unwrap();
+        let p = &sim.particles;
+        let mut by_id = vec![(0.0, 0.0, Kind::Wall); p.len()];
+        for i in 0..p.len() {
+            by_id[p.id[i] as usize] = (p.x[i], p.y[i], p.kind[i]);
+        }
+        by_id
+    };
+    let band = one_step("fluid.shifting_fiber_clearance=0");
+    let bulk = one_step("fluid.shifting_fiber_clearance=0.01");
+    let fiber: Vec<(f64, f64)> = band
+        .iter()
+        .filter(|q| q.2 == Kind::Fiber)
+        .map(|q| (q.0, q.1))
+        .collect();
+    assert!(!fiber.is_empty());
+    let (mut near, mut near_same, mut far, mut far_moved) = (0, 0, 0, 0);
+    for (a, b) in band.iter().zip(&bulk) {
+        if a.2 != Kind::Fluid || a.1 < 8e-3 || a.1 > 0.052 {
+            continue;
+        }
+        let d = fiber
+            .iter()
+            .map(|f| (a.0 - f.0).hypot(a.1 - f.1))
+            .fold(f64::INFINITY, f64::min);
+        if d < 0.01 {
+            near += 1;
+            near_same += (a.0 == b.0 && a.1 == b.1) as usize;
+        } else if d > 0.014 {
+            far += 1;
+            far_moved += (a.0 != b.0 || a.1 != b.1) as usize;
+        }
+    }
+    assert!(near > 50 && far > 50, "near {near}, far {far}");
+    assert_eq!(
+        near_same, near,
+        "particles within the clearance were shifted"
+    );
+    assert!(
+        far_moved as f64 > 0.9 * far as f64,
+        "only {far_moved} of {far} bulk particles shifted"
+    );
+}
