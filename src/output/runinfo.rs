@@ -74,10 +74,15 @@ pub struct Segment {
 
 /// The segments recorded in `dir/run.json` (an older or damaged file: none).
 pub fn recorded_segments(dir: &Path) -> Vec<Segment> {
+    recorded(dir, "segments")
+}
+
+/// The list `key` of `dir/run.json` (none if the file, the key or its form is not there).
+fn recorded<T: serde::de::DeserializeOwned>(dir: &Path, key: &str) -> Vec<T> {
     std::fs::read_to_string(dir.join("run.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| serde_json::from_value(v.get("segments")?.clone()).ok())
+        .and_then(|v| serde_json::from_value(v.get(key)?.clone()).ok())
         .unwrap_or_default()
 }
 
@@ -95,11 +100,7 @@ pub struct Change {
 
 /// The changes recorded in `dir/run.json`, if it holds any (an older or damaged file: none).
 pub fn recorded_changes(dir: &Path) -> Vec<Change> {
-    std::fs::read_to_string(dir.join("run.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| serde_json::from_value(v.get("changes")?.clone()).ok())
-        .unwrap_or_default()
+    recorded(dir, "changes")
 }
 
 impl RunInfo {
