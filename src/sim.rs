@@ -180,6 +180,8 @@ pub struct Simulation {
     shift_buf: Vec<crate::fluid::shifting::Gradients>,
     /// The factor on each particle's shift (`shifting::shift_weights`), per step.
     shift_weight: Vec<f64>,
+    /// Scratch of `shifting::shift_weights`: the fiber particles' positions.
+    shift_fiber: Vec<(f64, f64)>,
     /// The volumes of the storage chunks of the volume correction (scratch).
     volume_buf: Vec<f64>,
     /// The volume the correction holds, Σ m/ρ of the SPH particles as set up [m² per m of
@@ -330,6 +332,7 @@ impl Simulation {
             wall_buf: Vec::new(),
             shift_buf: Vec::new(),
             shift_weight: Vec::new(),
+            shift_fiber: Vec::new(),
             volume_buf: Vec::new(),
             volume_target: 0.0,
             rates: Vec::new(),
@@ -882,6 +885,7 @@ impl Simulation {
             self.case.fluid.shifting_fiber_clearance,
             &self.particles,
             length,
+            &mut self.shift_fiber,
             &mut self.shift_weight,
         );
         shifting::gradients(

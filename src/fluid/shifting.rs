@@ -68,12 +68,14 @@ pub fn gradients(
 /// (`fluid.shifting_fiber_clearance`), the larger of that and the bulk's, 0 within
 /// `clearance` of the nearest fiber particle and rising linearly to 1 over the next 2h
 /// ([`clearance_factor`]). Only fluid particles are shifted; the others get 0. `length` is
-/// the period in x [m].
+/// the period in x [m]; `fiber` is scratch for the fiber particles' positions (kept between
+/// calls, so that a step allocates nothing).
 pub fn shift_weights(
     band: WallBand,
     clearance: f64,
     p: &Particles,
     length: f64,
+    fiber: &mut Vec<(f64, f64)>,
     out: &mut Vec<f64>,
 ) {
     use crate::particles::Kind;
@@ -82,17 +84,18 @@ pub fn shift_weights(
     // The fiber particles and the box around them (x relative to the first one, across the
     // period) beyond which no fluid particle is within reach.
     let reach = clearance + 2.0 * band.h;
-    let fiber: Vec<(f64, f64)> = if clearance > 0.0 {
-        (0..p.len())
-            .filter(|&i| p.kind[i] == Kind::Fiber)
-            .map(|i| (p.x[i], p.y[i]))
-            .collect()
-    } else {
-        Vec::new()
-    };
+    fiber.clear();
+    if clearance > 0.0 {
+        fiber.extend(
+            (0..p.len())
+                .filter(|&i| p.kind[i] == Kind::Fiber)
+                .map(|i| (p.x[i], p.y[i])),
+        );
+    }
+    let fiber = &fiber[..];
     let x0 = fiber.first().map_or(0.0, |f| f.0);
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for &(x, y) in &fiber {
+    for &(x, y) in fiber {
         let rx = min_image(x - x0, length);
         lo = [lo[0].min(rx), lo[1].min(y)];
         hi = [hi[0].max(rx), hi[1].max(y)];
@@ -340,8 +343,8 @@ mod tests {
             h,
             height: 0.09,
         };
-        let mut w = Vec::new();
-        shift_weights(band, 3e-3, &p, 0.1, &mut w);
+        let (mut w, mut scratch) = (Vec::new(), Vec::new());
+        shift_weights(band, 3e-3, &p, 0.1, &mut scratch, &mut w);
         // The fiber itself, 2.5 mm from it, 2 mm from it across the period: nothing; 4 mm
         // across the period: half; far off, in the band and in the bulk: full.
         let want = [0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0];
@@ -352,7 +355,7 @@ mod tests {
             );
         }
         // Without a clearance, the band alone.
-        shift_weights(band, 0.0, &p, 0.1, &mut w);
+        shift_weights(band, 0.0, &p, 0.1, &mut scratch, &mut w);
         assert_eq!(w, vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
     }
 
