@@ -306,12 +306,7 @@ pub fn run(
     write_atomic(&dir.join("case.toml"), case.to_toml().as_bytes())
         .map_err(|e| Error::io(dir.join("case.toml"), e))?;
     let mut info = new_info(case, cfg);
-    info.segments.push(runinfo::Segment {
-        t: 0.0,
-        step: 0,
-        git_hash: info.git_hash.clone(),
-        started: info.started.clone(),
-    });
+    info.segments.push(runinfo::Segment::of(&info, 0.0, 0));
     info.write(dir)
         .map_err(|e| Error::io(dir.join("run.json"), e))?;
     let derived = case.derived();
@@ -532,12 +527,7 @@ pub fn resume_with(
             );
         }
     }
-    segments.push(runinfo::Segment {
-        t: sim.time(),
-        step: sim.steps(),
-        git_hash: info.git_hash.clone(),
-        started: info.started.clone(),
-    });
+    segments.push(runinfo::Segment::of(&info, sim.time(), sim.steps()));
     info.segments = segments;
     info.steps = sim.steps();
     info.t = sim.time();

@@ -72,6 +72,18 @@ pub struct Segment {
     pub started: String,
 }
 
+impl Segment {
+    /// The segment that `info`'s process runs, from time `t` [s] and `step` on.
+    pub fn of(info: &RunInfo, t: f64, step: u64) -> Self {
+        Self {
+            t,
+            step,
+            git_hash: info.git_hash.clone(),
+            started: info.started.clone(),
+        }
+    }
+}
+
 /// The segments recorded in `dir/run.json` (an older or damaged file: none).
 pub fn recorded_segments(dir: &Path) -> Vec<Segment> {
     recorded(dir, "segments")
