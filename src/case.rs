@@ -6,6 +6,7 @@
 
 use crate::boundary::body_force::Schedule;
 use crate::boundary::walls::{ImageVelocity, WallModel};
+use crate::fiber::pressure::FiberPressure;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -411,6 +412,11 @@ pub struct Fluid {
     /// Default false.
     #[serde(default)]
     pub volume_correction_in_band: bool,
+    /// Where a fiber particle's pressure in Eq. (12) comes from: "continuity" (its own
+    /// density by Eq. 9, as the paper is read here; default) or "fluid" (the fluid's around
+    /// it, extrapolated as for an Adami wall particle; `crate::fiber::pressure`).
+    #[serde(default)]
+    pub fiber_pressure: FiberPressure,
 }
 
 /// Solid walls at y = 0 and y = height.
@@ -712,6 +718,7 @@ impl Default for Fluid {
             pressure_offset: 0.0,
             volume_correction: false,
             volume_correction_in_band: false,
+            fiber_pressure: FiberPressure::Continuity,
         }
     }
 }

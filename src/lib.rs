@@ -14,6 +14,7 @@
 //! | δ-SPH density diffusion (option) | [`fluid::diffusion`] |
 //! | particle shifting (option) | [`fluid::shifting`] |
 //! | Eqs. (14)–(18) fibers (EBG) | [`fiber`] |
+//! | a fiber particle's pressure in Eq. (12): its own (Eq. 9) or the fluid's (option) | [`fiber::pressure`] |
 //! | Eqs. (23)–(25) porous layer | [`boundary::porous`] |
 //! | walls (mirror images; Adami et al. 2012) | [`boundary::walls`] |
 //! | periodic x | [`boundary::periodic`], [`neighbors`] |

@@ -8,6 +8,7 @@ use crate::boundary::walls::{self, ImageVelocity, WallModel};
 use crate::case::{Case, DtLimit};
 use crate::error::{Breach, Divergence};
 use crate::fiber::chains::Fibers;
+use crate::fiber::pressure::{self as fiber_pressure, FiberPressure};
 use crate::fluid::{eos, rates, Cohesion, FluidModel};
 use crate::integrate::{self, DtControl};
 use crate::neighbors::pairs::PairBands;
@@ -660,6 +661,9 @@ impl Simulation {
                 g,
                 &mut self.wall_buf,
             );
+        }
+        if self.case.fluid.enabled && self.case.fluid.fiber_pressure == FiberPressure::Fluid {
+            fiber_pressure::from_fluid(&self.model, &self.grid, &mut self.particles, g);
         }
         // With mirror walls the momentum pass takes the viscous velocities from v itself.
         self.set_image_curvature(g);

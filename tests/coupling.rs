@@ -513,3 +513,120 @@ fn the_fiber_clearance_shifts_the_bulk_and_leaves_the_fibers_neighbourhood() {
         "only {far_moved} of {far} bulk particles shifted"
     );
 }
+
+/// `fluid.fiber_pressure = "fluid"`: after every force evaluation each fiber particle's
+/// pressure is the kernel-weighted mean of the fluid's around it plus the body force's
+/// hydrostatic term (`fibersph::fiber::pressure`), recomputed here by brute force over every
+/// fluid particle (minimum image across the period) to 1e-9 relative; its own density set
+/// 1 % low at the start (−100 kPa by Eq. 11) is forgotten. The fluid starts with a pressure
+/// wave of ±20 kPa across the channel, so that what the fiber takes from it varies (reached:
+/// −8.7 to +7.2 kPa along the fiber after 40 steps, asserted to span more than 5 kPa). With
+/// the default `"continuity"` the same start keeps much of its deficit (negative control;
+/// reached a mean of −24.1 kPa after 40 steps, asserted below −10 kPa). The 3.3 cm fiber in
+/// a 60 × 60 mm channel at dx = 2 mm.
+#[test]
+fn the_fluid_fiber_pressure_is_the_fluids_around_each_fiber_particle() {
+    use fibersph::particles::Kind;
+    use fibersph::sim::Simulation;
+    let run = |source: &str| {
+        let case = builtin(
+            "paper-flex-3.3",
+            &[
+                "domain.dx=2e-3",
+                "domain.length=0.06",
+                "domain.height=0.06",
+                "fiber.0.center=[0.03, 0.03]",
+                "porous.enabled=false",
+                &format!("fluid.fiber_pressure=\"{source}\""),
+            ],
+        );
+        let mut p = Simulation::initial_particles(&case);
+        let (rho0, height) = (case.fluid.density, case.domain.height);
+        for i in 0..p.len() {
+            match p.kind[i] {
+                Kind::Fiber => p.rho[i] = 0.99 * rho0,
+                // A pressure wave of ±20 kPa across the channel, so that the fluid's pressure
+                // varies along the fiber (which stands across it).
+                Kind::Fluid => {
+                    let phase = 2.0 * std::f64::consts::PI * p.y[i] / height;
+                    p.rho[i] = rho0 * (1.0 + 2e-3 * phase.sin());
+                }
+                Kind::Wall => {}
+            }
+        }
+        let mut sim = Simulation::from_particles(&case, p);
+        for _ in 0..40 {
+            sim.step().unwrap();
+        }
+        (case, sim)
+    };
+    let (case, sim) = run("fluid");
+    let p = &sim.particles;
+    let (h, length) = (case.domain.dx, case.domain.length);
+    let alpha = 10.0 / (7.0 * std::f64::consts::PI * h * h);
+    let w = |r: f64| {
+        let s = r / h;
+        if s < 1.0 {
+            alpha * (1.0 - 1.5 * s * s + 0.75 * s * s * s)
+        } else if s < 2.0 {
+            alpha * 0.25 * (2.0 - s).powi(3)
+        } else {
+            0.0
+        }
+    };
+    let gx = case.body_force.g_x.at(sim.time());
+    let mut checked = 0;
+    for a in 0..p.len() {
+        if p.kind[a] != Kind::Fiber {
+            continue;
+        }
+        let (mut sw, mut spw, mut srx) = (0.0, 0.0, 0.0);
+        for b in 0..p.len() {
+            if p.kind[b] != Kind::Fluid {
+                continue;
+            }
+            let mut dx = p.x[a] - p.x[b];
+            dx -= length * (dx / length).round();
+            let dy = p.y[a] - p.y[b];
+            let wab = w(dx.hypot(dy));
+            sw += wab;
+            spw += p.p[b] * wab;
+            srx += p.rho[b] * dx * wab;
+        }
+        let want = (spw + gx * srx) / sw;
+        assert!(
+            (p.p[a] - want).abs() <= 1e-9 * want.abs().max(1.0),
+            "fiber particle {}: {} Pa against the fluid's {want} Pa",
+            p.id[a],
+            p.p[a]
+        );
+        checked += 1;
+    }
+    assert_eq!(
+        checked, 18,
+        "the 3.3 cm fiber at dx = 2 mm has 18 particles"
+    );
+    let fiber_mean = |sim: &Simulation| {
+        let p = &sim.particles;
+        let v: Vec<f64> = (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Fiber)
+            .map(|i| p.p[i])
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let fiber_p: Vec<f64> = (0..p.len())
+        .filter(|&i| p.kind[i] == Kind::Fiber)
+        .map(|i| p.p[i])
+        .collect();
+    let lo = fiber_p.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = fiber_p.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        hi - lo > 5e3,
+        "fluid: the fiber's pressures span {lo}–{hi} Pa only"
+    );
+    let mean = fiber_mean(&run("continuity").1);
+    assert!(
+        mean < -1e4,
+        "continuity: the fiber's mean pressure {mean} Pa"
+    );
+}

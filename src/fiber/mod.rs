@@ -7,6 +7,7 @@
 
 pub mod bending;
 pub mod chains;
+pub mod pressure;
 pub mod relax;
 pub mod tension;
 
