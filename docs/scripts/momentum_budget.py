@@ -69,7 +69,7 @@ for target in [0.5, 1.0, 1.5]:
     lo, hi = max(i - 10, 1), min(i + 10, len(t) - 1)   # +-10 ms means
     m = lambda c: sum(c[lo:hi]) / (hi - lo)
     print('u_mean %.1f at t %.3f: fiber drag %.1f N/m, walls %.2f N/m (laminar no-fiber at that t: %.2f)' % (target, t[i], m(dr), m(wf), exact(t[i])))
-for tc, cap in [(0.1, 0.091), (0.3, 0.335), (0.5, 0.616), (1.0, 1.403)]:
+for tc, cap in [(0.1, 0.091), (0.3, 0.335), (0.5, 0.616), (1.0, 1.403), (1.3, 1.988), (1.5, 2.428)]:
     i = min(range(len(t)), key=lambda k: abs(t[k] - tc))
     if abs(t[i] - tc) > 1e-3: continue
     wi = sum(wf[k] * (t[k] - t[k-1]) for k in range(1, i + 1))
