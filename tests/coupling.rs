@@ -432,6 +432,20 @@ fn the_volume_correction_in_the_band_keeps_a_fibers_drag() {
     );
 }
 
+/// The 3.3 cm fiber across the middle of a 60 × 60 mm channel at dx = 2 mm without the porous
+/// layer, with `extra` overrides.
+fn fiber_in_a_box(extra: &[&str]) -> Case {
+    let mut o = vec![
+        "domain.dx=2e-3",
+        "domain.length=0.06",
+        "domain.height=0.06",
+        "fiber.0.center=[0.03, 0.03]",
+        "porous.enabled=false",
+    ];
+    o.extend_from_slice(extra);
+    builtin("paper-flex-3.3", &o)
+}
+
 /// `fluid.shifting_fiber_clearance`: over one step (the shift comes last in a step) the bulk
 /// is shifted beyond the clearance and not within it. The 3.3 cm fiber in a 60 × 60 mm
 /// channel at dx = 2 mm, the fluid lattice disordered by ±0.1 dx, a 4 mm wall band, once
@@ -443,19 +457,11 @@ fn the_fiber_clearance_shifts_the_bulk_and_leaves_the_fibers_neighbourhood() {
     use fibersph::particles::Kind;
     use fibersph::sim::Simulation;
     let one_step = |clearance: &str| {
-        let case = builtin(
-            "paper-flex-3.3",
-            &[
-                "domain.dx=2e-3",
-                "domain.length=0.06",
-                "domain.height=0.06",
-                "fiber.0.center=[0.03, 0.03]",
-                "porous.enabled=false",
-                "fluid.background_pressure=4e7",
-                "fluid.shifting_band=4e-3",
-                clearance,
-            ],
-        );
+        let case = fiber_in_a_box(&[
+            "fluid.background_pressure=4e7",
+            "fluid.shifting_band=4e-3",
+            clearance,
+        ]);
         let mut p = Simulation::initial_particles(&case);
         let mut seed: u64 = 7;
         let dx = case.domain.dx;
@@ -529,17 +535,7 @@ fn the_fluid_fiber_pressure_is_the_fluids_around_each_fiber_particle() {
     use fibersph::particles::Kind;
     use fibersph::sim::Simulation;
     let run = |source: &str| {
-        let case = builtin(
-            "paper-flex-3.3",
-            &[
-                "domain.dx=2e-3",
-                "domain.length=0.06",
-                "domain.height=0.06",
-                "fiber.0.center=[0.03, 0.03]",
-                "porous.enabled=false",
-                &format!("fluid.fiber_pressure=\"{source}\""),
-            ],
-        );
+        let case = fiber_in_a_box(&[&format!("fluid.fiber_pressure=\"{source}\"")]);
         let mut p = Simulation::initial_particles(&case);
         let (rho0, height) = (case.fluid.density, case.domain.height);
         for i in 0..p.len() {
