@@ -73,11 +73,9 @@ pub fn from_fluid(m: &FluidModel, grid: &CellGrid, p: &mut Particles, g: (f64, f
             continue;
         }
         let pa = (spw + g.0 * srx + g.1 * sry) / sw;
-        let rho = eos::density(pa, rho0, c2, p0);
         p.p[a] = pa;
-        p.rho[a] = rho;
-        p.inv_rho[a] = 1.0 / rho;
-        p.p_over_rho2[a] = pa / (rho * rho);
+        p.rho[a] = eos::density(pa, rho0, c2, p0);
+        p.refresh_derived(a);
     }
 }
 
