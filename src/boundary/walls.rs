@@ -35,6 +35,7 @@
 //! dx = 2 mm swing far beyond the laminar values (see the README); it is kept for comparison.
 
 use crate::fluid::{eos, FluidModel};
+use crate::kernel::CubicSpline;
 use crate::neighbors::CellGrid;
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
@@ -73,6 +74,50 @@ pub struct WallState {
     pub visc_vy: f64,
 }
 
+/// The kernel-weighted sums over the fluid particles b within the support of a particle a
+/// that Adami, Hu & Adams (2012, Eq. 27) extrapolate a boundary particle's state from: used for
+/// the wall particles here and for the fiber particles by `fiber::pressure::from_fluid`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FluidAround {
+    /// Σ W_ab [1/m²].
+    pub w: f64,
+    /// Σ p_b W_ab.
+    pub pw: f64,
+    /// Σ ρ_b r_ab W_ab, r_ab = r_a − r_b (x, y).
+    pub rx: f64,
+    pub ry: f64,
+    /// Σ u_b W_ab (x, y).
+    pub ux: f64,
+    pub uy: f64,
+}
+
+impl FluidAround {
+    /// The sums around particle `a` over its fluid neighbours in `grid` (the neighbour grid of
+    /// the current storage order), in the grid's order.
+    pub fn sum(k: &CubicSpline, grid: &CellGrid, p: &Particles, a: usize) -> Self {
+        let mut s = Self::default();
+        grid.for_each_neighbor(a, &p.x, &p.y, |b, dx, dy, r2| {
+            if p.kind[b] != Kind::Fluid {
+                return;
+            }
+            let w = k.w(r2.sqrt());
+            s.w += w;
+            s.pw += p.p[b] * w;
+            s.rx += p.rho[b] * dx * w;
+            s.ry += p.rho[b] * dy * w;
+            s.ux += p.vx[b] * w;
+            s.uy += p.vy[b] * w;
+        });
+        s
+    }
+
+    /// The extrapolated pressure p_a = (Σ p_b W_ab + g·Σ ρ_b r_ab W_ab) / Σ W_ab [Pa] with the
+    /// acceleration `g` [m/s²] (Adami et al.'s g − a_w); `None` without fluid neighbours.
+    pub fn pressure(&self, g: (f64, f64)) -> Option<f64> {
+        (self.w > 0.0).then(|| (self.pw + g.0 * self.rx + g.1 * self.ry) / self.w)
+    }
+}
+
 /// Updates the pressure, density and viscous (ghost) velocity of every wall particle from the
 /// fluid around it, and the viscous velocity of fluid particles (their own velocity).
 /// `g` is the body force [m/s²] at the current time; `buf` is scratch space.
@@ -100,28 +145,14 @@ pub fn update_wall_states(
                     };
                     return;
                 }
-                let (mut sw, mut spw, mut srx, mut sry, mut sux, mut suy) =
-                    (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-                grid.for_each_neighbor(a, &p.x, &p.y, |b, dx, dy, r2| {
-                    if p.kind[b] != Kind::Fluid {
-                        return;
-                    }
-                    let w = k.w(r2.sqrt());
-                    sw += w;
-                    spw += p.p[b] * w;
-                    srx += p.rho[b] * dx * w;
-                    sry += p.rho[b] * dy * w;
-                    sux += p.vx[b] * w;
-                    suy += p.vy[b] * w;
-                });
+                let s = FluidAround::sum(k, grid, p, a);
                 let (uwx, uwy) = (p.vx[a], p.vy[a]);
-                *o = if sw > 0.0 {
-                    let pw = (spw + g.0 * srx + g.1 * sry) / sw;
+                *o = if let Some(pw) = s.pressure(g) {
                     WallState {
                         p: pw,
                         rho: eos::density(pw, m.rho0, m.c2, m.p0),
-                        visc_vx: 2.0 * uwx - sux / sw,
-                        visc_vy: 2.0 * uwy - suy / sw,
+                        visc_vx: 2.0 * uwx - s.ux / s.w,
+                        visc_vy: 2.0 * uwy - s.uy / s.w,
                     }
                 } else {
                     WallState {

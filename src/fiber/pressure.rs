@@ -27,6 +27,7 @@
 //! neighbourhood, as one of two large, nearly cancelling parts (docs/fluid-fidelity.md,
 //! "The fiber particles' own pressure").
 
+use crate::boundary::walls::FluidAround;
 use crate::fluid::{eos, FluidModel};
 use crate::neighbors::CellGrid;
 use crate::particles::{Kind, Particles};
@@ -55,24 +56,9 @@ pub fn from_fluid(m: &FluidModel, grid: &CellGrid, p: &mut Particles, g: (f64, f
         if p.kind[a] != Kind::Fiber {
             continue;
         }
-        let (mut sw, mut spw, mut srx, mut sry) = (0.0, 0.0, 0.0, 0.0);
-        {
-            let q = &*p;
-            grid.for_each_neighbor(a, &q.x, &q.y, |b, dx, dy, r2| {
-                if q.kind[b] != Kind::Fluid {
-                    return;
-                }
-                let w = m.kernel.w(r2.sqrt());
-                sw += w;
-                spw += q.p[b] * w;
-                srx += q.rho[b] * dx * w;
-                sry += q.rho[b] * dy * w;
-            });
-        }
-        if sw <= 0.0 {
+        let Some(pa) = FluidAround::sum(&m.kernel, grid, p, a).pressure(g) else {
             continue;
-        }
-        let pa = (spw + g.0 * srx + g.1 * sry) / sw;
+        };
         p.p[a] = pa;
         p.rho[a] = eos::density(pa, rho0, c2, p0);
         p.refresh_derived(a);
