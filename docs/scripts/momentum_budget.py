@@ -8,8 +8,10 @@ is the exact start-up solution of u_t = g(t) + nu u_yy between no-slip walls (a 
 computed here from the case's H, rho, mu and g_x table); or, with CHANNEL_JSON, the one in the
 channel.json of a `fibersph validate channel` run (its exact wall force every 0.05 s). Prints
 the fiber drag and the wall force at u_mean = 0.5, 1.0, 1.5 m/s, and at the caption times of
-Fig. 13 u_mean against the caption and the impulses to then, with the u_mean the walls took
-beyond the laminar no-fiber channel. Standard library only."""
+the case's figure (Fig. 13, 14 or 15 for the 3.3, 5.0 or 8.0 cm fiber, by the fiber length in
+case.toml; with the 3.3 cm case's early times 0.1 / 0.3 / 0.5 s, the only ones the paper gives)
+u_mean against the caption and the impulses to then, with the u_mean the walls took beyond the
+laminar no-fiber channel. Standard library only."""
 import bisect, csv, json, sys
 d = sys.argv[1]
 rows = list(csv.DictReader(open(d + '/series.csv')))
@@ -69,7 +71,21 @@ for target in [0.5, 1.0, 1.5]:
     lo, hi = max(i - 10, 1), min(i + 10, len(t) - 1)   # +-10 ms means
     m = lambda c: sum(c[lo:hi]) / (hi - lo)
     print('u_mean %.1f at t %.3f: fiber drag %.1f N/m, walls %.2f N/m (laminar no-fiber at that t: %.2f)' % (target, t[i], m(dr), m(wf), exact(t[i])))
-for tc, cap in [(0.1, 0.091), (0.3, 0.335), (0.5, 0.616), (1.0, 1.403), (1.3, 1.988), (1.5, 2.428)]:
+# The captions of Figs. 13-15 (t [s], u_mean [m/s]) by fiber length [m].
+CAPTIONS = {
+    0.033: [(0.1, 0.091), (0.3, 0.335), (0.5, 0.616), (1.0, 1.403), (1.3, 1.988), (1.5, 2.428)],
+    0.05: [(1.0, 1.497), (1.5, 2.671), (2.0, 3.644), (3.0, 5.103), (3.8, 6.573), (3.85, 6.586)],
+    0.08: [(1.0, 1.609), (1.3, 2.198), (1.6, 2.780), (1.7, 2.992), (1.8, 3.271), (1.85, 3.455)],
+}
+def fiber_length(case_toml):
+    import re
+    m = re.search(r'^\[\[fiber\]\]\s*$.*?^length\s*=\s*([^#\n]+)', open(case_toml).read(), re.S | re.M)
+    return float(m.group(1)) if m else None
+length = fiber_length(d + '/case.toml')
+captions = next((c for l, c in CAPTIONS.items() if length is not None and abs(l - length) < 1e-6), [])
+if not captions:
+    print('no caption times for a fiber of length %s m (the paper has them for 0.033, 0.05, 0.08)' % length)
+for tc, cap in captions:
     i = min(range(len(t)), key=lambda k: abs(t[k] - tc))
     if abs(t[i] - tc) > 1e-3: continue
     wi = sum(wf[k] * (t[k] - t[k-1]) for k in range(1, i + 1))
