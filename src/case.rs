@@ -412,9 +412,9 @@ pub struct Fluid {
     /// Default false.
     #[serde(default)]
     pub volume_correction_in_band: bool,
-    /// Where a fiber particle's pressure in Eq. (12) comes from: "continuity" (its own
-    /// density by Eq. 9, as the paper is read here; default) or "fluid" (the fluid's around
-    /// it, extrapolated as for an Adami wall particle; `crate::fiber::pressure`).
+    /// Where a fiber particle's pressure in Eq. (12) comes from: "fluid" (the fluid's around
+    /// it, extrapolated as for an Adami wall particle; default) or "continuity" (its own
+    /// density by Eq. 9); `crate::fiber::pressure` says why the default is "fluid".
     #[serde(default)]
     pub fiber_pressure: FiberPressure,
 }
@@ -718,7 +718,7 @@ impl Default for Fluid {
             pressure_offset: 0.0,
             volume_correction: false,
             volume_correction_in_band: false,
-            fiber_pressure: FiberPressure::Continuity,
+            fiber_pressure: FiberPressure::Fluid,
         }
     }
 }

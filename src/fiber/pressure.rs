@@ -3,10 +3,10 @@
 //! The paper's section on the fluid–fiber interaction (its Eqs. 19–22) is lost; what survives
 //! says that fiber particles interact with fluid particles as SPH particles do. Two readings:
 //!
-//! * [`FiberPressure::Continuity`] (default): a fiber particle is a full SPH particle, its
-//!   density integrated by Eq. (9) over all its neighbours and its pressure by Eq. (11).
-//! * [`FiberPressure::Fluid`]: a fiber particle's pressure is that of the fluid around it,
-//!   extrapolated as Adami, Hu & Adams (2012, Eq. 27) do for wall particles,
+//! * [`FiberPressure::Continuity`]: a fiber particle is a full SPH particle, its density
+//!   integrated by Eq. (9) over all its neighbours and its pressure by Eq. (11).
+//! * [`FiberPressure::Fluid`] (default): a fiber particle's pressure is that of the fluid
+//!   around it, extrapolated as Adami, Hu & Adams (2012, Eq. 27) do for wall particles,
 //!
 //!   p_a = (Σ_b p_b W_ab + g·Σ_b ρ_b r_ab W_ab) / Σ_b W_ab, over the fluid particles b,
 //!
@@ -37,10 +37,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FiberPressure {
-    /// Its own density by Eq. (9), its pressure by Eq. (11) (the paper as read here, default).
-    #[default]
+    /// Its own density by Eq. (9), its pressure by Eq. (11).
     Continuity,
-    /// The fluid's around it, extrapolated as for an Adami wall particle (the module docs).
+    /// The fluid's around it, extrapolated as for an Adami wall particle (the module docs;
+    /// default).
+    #[default]
     Fluid,
 }
 
