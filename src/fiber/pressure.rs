@@ -26,6 +26,11 @@
 //! +40 kPa. Its pressure then enters the fiber's drag through the unevenness of its
 //! neighbourhood, as one of two large, nearly cancelling parts (docs/fluid-fidelity.md,
 //! "The fiber particles' own pressure").
+//!
+//! Why the default is [`FiberPressure::Fluid`]: with it the 3.3 / 5.0 / 8.0 cm cases at
+//! dx = 1 mm reach u_mean(1.0 s) = 1.370 / 1.462 / 1.570 m/s, 2.3–2.4 % below the paper's
+//! captions (the rest is the walls' excess friction), where with their own pressure the 3.3 cm
+//! case was 4.5 % and the 8.0 cm one 14.6 % short; the paper's own text for this is lost.
 
 use crate::boundary::walls::FluidAround;
 use crate::fluid::{eos, FluidModel};
