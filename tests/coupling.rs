@@ -87,7 +87,12 @@ fn rigid_fiber_momentum_balance() {
 }
 
 /// A 2 cm fiber in a 0.1 m × 0.04 m channel at dx = 4 mm driven by g_x = 200 m/s² (several
-/// metres per second within 0.03 s), with wall model `walls` and the settings `extra`.
+/// metres per second within 0.03 s), with wall model `walls` and the settings `extra`. EA is
+/// 4 × the case's "auto" (4e4 N, from an expected tension of 400 N/m): in this flow the
+/// tension reaches 5 times that, and with the auto EA the fiber's 5 % stretch guard stopped
+/// the particle-wall run at step 1897 (the fiber's pressure from the fluid) or 2231 (its own);
+/// with 1.6e5 N every variant runs past 2600 steps, the fiber's dt limit (2e-5 s) still above
+/// the acoustic one (9.4e-6 s).
 fn fast_flow_case(walls: &str, extra: &[&str]) -> Case {
     let sliding = if walls == "particles" {
         // Fixed wall particles are refused under a flow along them unless asked for: here
@@ -106,6 +111,7 @@ fn fast_flow_case(walls: &str, extra: &[&str]) -> Case {
         "fiber.0.length=0.02",
         "body_force.g_x=200",
         "time.t_end=0.03",
+        "fiber.0.ea=1.6e5",
         walls.as_str(),
     ];
     set.extend_from_slice(extra);
