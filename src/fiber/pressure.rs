@@ -88,11 +88,19 @@ mod tests {
         rows: usize,
         fluid_p: impl Fn(f64, f64) -> f64,
     ) -> (FluidModel, Particles, CellGrid, usize) {
+        lattice_where(|_, j| j < rows, fluid_p)
+    }
+
+    /// [`lattice`] with fluid at the sites (i, j) where `keep(i, j)`.
+    fn lattice_where(
+        keep: impl Fn(usize, usize) -> bool,
+        fluid_p: impl Fn(f64, f64) -> f64,
+    ) -> (FluidModel, Particles, CellGrid, usize) {
         let m = FluidModel::new(DX, RHO0, C, 1e-3, None);
         let mut p = Particles::default();
         for i in 0..20 {
-            for j in 0..rows {
-                if (i, j) == (10, 10) {
+            for j in 0..20 {
+                if (i, j) == (10, 10) || !keep(i, j) {
                     continue;
                 }
                 let (x, y) = ((i as f64 + 0.5) * DX, (j as f64 + 0.5) * DX);
@@ -144,9 +152,9 @@ mod tests {
 
     /// With fluid below it only, at a uniform pressure, the body force enters as Adami's
     /// hydrostatic term: g_y = −9.81 m/s² lowers p_a by ρ |g| times the kernel-weighted mean
-    /// height of the particle above its fluid neighbours, which lies between dx/2 (the first
-    /// row) and 2h (the support); with fluid all round it (the linear case above) the term
-    /// vanishes with the weighted mean offset.
+    /// height of the particle above its fluid neighbours (here dx: only the first row is
+    /// within the support); with fluid all round it the term vanishes with the weighted mean
+    /// offset; and g_x acts along x as g_y along y (the x part of the sum).
     #[test]
     fn the_body_force_enters_as_a_hydrostatic_term() {
         let p1 = 5.0e3;
@@ -156,13 +164,24 @@ mod tests {
         from_fluid(&m, &grid, &mut p, (0.0, -9.81));
         let drop = p1 - p.p[a];
         let rho = eos::density(p1, RHO0, C * C, 0.0);
+        // Only the row below is within the support (h = dx): every r_y is dx, the drop ρ g dx
+        // exactly (reached to 1e-13).
         assert!(
-            drop > rho * 9.81 * 0.5 * DX && drop < rho * 9.81 * 2.0 * DX,
+            (drop - rho * 9.81 * DX).abs() < 1e-9 * rho * 9.81 * DX,
             "drop {drop} Pa"
         );
         let (m, mut p, grid, a) = lattice(20, |_, _| p1);
         from_fluid(&m, &grid, &mut p, (0.0, -9.81));
         assert!((p.p[a] - p1).abs() < 1e-9 * p1, "{} against {p1}", p.p[a]);
+        // Along x alike: fluid on the fiber's −x side only, g in −x; the drop is the same
+        // (the lattice is the y case turned by 90°: reached 1.000 × ρ g dx both ways).
+        let (m, mut p, grid, a) = lattice_where(|i, _| i < 10, |_, _| p1);
+        from_fluid(&m, &grid, &mut p, (-9.81, 0.0));
+        let drop_x = p1 - p.p[a];
+        assert!(
+            (drop_x - drop).abs() < 1e-9 * drop,
+            "drop {drop_x} Pa along x, {drop} Pa along y"
+        );
     }
 
     /// A fiber particle without fluid within its support keeps its own state.
