@@ -375,7 +375,24 @@ pub fn svg_to_png(svg: &str) -> Result<Option<Vec<u8>>, String> {
         tiny_skia::Transform::from_scale(scale, scale),
         &mut pixmap.as_mut(),
     );
-    pixmap.encode_png().map(Some).map_err(|e| e.to_string())
+    // The background is opaque white, so the pixels are opaque and their premultiplied RGB
+    // is the colour: written as 8-bit RGB, deflated at the default level (tiny-skia's own
+    // encoder takes the fast one, which leaves a line plot 5-10 times larger).
+    let rgb: Vec<u8> = pixmap
+        .data()
+        .chunks_exact(4)
+        .flat_map(|px| [px[0], px[1], px[2]])
+        .collect();
+    let mut png_bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut png_bytes, size.width(), size.height());
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Default);
+    encoder.set_filter(png::FilterType::Sub);
+    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())?;
+    Ok(Some(png_bytes))
 }
 
 /// Ticks of a log axis over [a, b] (a > 0): 1, 2, 3, 5 and 7 times the powers of ten inside,
@@ -457,6 +474,21 @@ mod tests {
         if super::fonts().is_some() {
             let png = std::fs::read(dir.join("drag.png")).unwrap();
             assert_eq!(&png[1..4], b"PNG");
+            let mut reader = png::Decoder::new(std::io::Cursor::new(&png))
+                .read_info()
+                .unwrap();
+            let mut px = vec![0; reader.output_buffer_size()];
+            let info = reader.next_frame(&mut px).unwrap();
+            assert_eq!(
+                (info.color_type, info.bit_depth),
+                (png::ColorType::Rgb, png::BitDepth::Eight)
+            );
+            assert_eq!((info.width, info.height), (1290, 900), "1.5 x the SVG's 860 x 600");
+            assert_eq!(&px[..3], &[255, 255, 255], "white background");
+            let dark = px.chunks_exact(3).filter(|p| p.iter().all(|&c| c < 128)).count();
+            assert!(dark > 1000, "axes, text and points drawn: {dark} dark pixels");
+            // 47 kB; tiny-skia's own encoder (fast deflate, RGBA) wrote this figure in 181 kB.
+            assert!(png.len() < 100_000, "{} bytes", png.len());
         }
         let csv = std::fs::read_to_string(dir.join("drag.csv")).unwrap();
         assert!(csv.starts_with("series,u_mean [m/s],drag_x [N/m]\n"));
