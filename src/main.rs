@@ -119,6 +119,12 @@ enum Command {
         /// Only (re)write the figures and the table from the runs already there.
         #[arg(long)]
         figures_only: bool,
+        /// Run nothing: write the record of the study in --out into this folder (per case
+        /// case.toml, run.json, summary.json, series.csv thinned to 10 ms, fiber.csv at the
+        /// mode changes; the figures and the table), small enough to keep in a repository.
+        /// `--figures-only --out RECORD` writes its figures and table again.
+        #[arg(long, value_name = "DIR", conflicts_with = "figures_only")]
+        record: Option<PathBuf>,
         /// Overrides for every case, after the study's own (e.g. `--set time.cfl=0.4`: fewer
         /// steps, see docs/performance.md). Finished cases are kept as they are.
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -370,10 +376,11 @@ fn main() {
             out,
             t_end,
             figures_only,
+            record,
             set,
             jobs,
             threads,
-        } => cmd::paper(quick, out, t_end, figures_only, set, jobs, threads),
+        } => cmd::paper(quick, out, t_end, figures_only, record, set, jobs, threads),
         Command::Analyze {
             dir,
             smoothing_length,

@@ -46,6 +46,8 @@ struct CaseRun {
     /// Its analysis; the cases all have a fiber, so `report.drag_smoothed` is the smoothed
     /// drag of every sample.
     report: Report,
+    /// Its `run.json` (None if missing or unreadable).
+    run: Option<serde_json::Value>,
 }
 
 /// The paper's (t, u_mean) caption values (docs/method.md §3(f)).
@@ -100,21 +102,33 @@ const FLAPPING: [(&str, f64); 3] = [
 /// Analyses every case directory under `out` that has a `series.csv`, then writes the
 /// combined figures to `<out>/figures/` and `<out>/paper_comparison.md`. Returns the files
 /// written.
+///
+/// In a record ([`write_record`]: `out` holds [`RECORD_FILE`]) the cases get no `figures/` of
+/// their own and the table says so.
 pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, AnalysisError> {
+    let record = out.join(RECORD_FILE).is_file();
+    let opt = analysis::Options {
+        figures: !record,
+        ..Default::default()
+    };
     let mut runs = Vec::new();
     for name in CASES {
         let dir = out.join(name);
         if !dir.join("series.csv").is_file() {
             continue;
         }
-        let report = analysis::analyze(&dir, &analysis::Options::default())?;
+        let report = analysis::analyze(&dir, &opt)?;
         let case = analysis::run_case_of(&dir)?;
         let series = Table::read(&dir.join("series.csv"))?;
+        let run = std::fs::read_to_string(dir.join("run.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
         runs.push(CaseRun {
             name: name.to_string(),
             case,
             series,
             report,
+            run,
         });
     }
     let fig_dir = out.join("figures");
@@ -298,12 +312,204 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
         }
     }
     // Fig. 6 and the per-case figures stay in each case's figures/ folder.
-    let table = comparison(&runs, quick);
+    let table = comparison(&runs, quick, record);
     let path = out.join("paper_comparison.md");
     crate::output::write_atomic(&path, table.as_bytes())
         .map_err(|e| AnalysisError::Write(format!("{}: {e}", path.display())))?;
     written.push(path);
     Ok(written)
+}
+
+/// Steps, wall time and builds of a `run.json`, as the table's cells: the wall time summed over
+/// the run's segments (its start and every resume), with "+ ?" where a segment's was not
+/// recorded (older builds; the last segment's is `wall_s`).
+fn run_summary(run: Option<&serde_json::Value>) -> (String, String, String) {
+    let Some(run) = run else {
+        return ("–".into(), "–".into(), "–".into());
+    };
+    let steps = run
+        .get("steps")
+        .and_then(|v| v.as_u64())
+        .map_or("–".into(), |n| n.to_string());
+    let segments = run
+        .get("segments")
+        .and_then(|v| v.as_array())
+        .cloned()
+        .unwrap_or_default();
+    let last_wall = run.get("wall_s").and_then(|v| v.as_f64());
+    let (mut wall, mut unknown) = (0.0, 0usize);
+    for (i, seg) in segments.iter().enumerate() {
+        match seg.get("wall_s").and_then(|v| v.as_f64()) {
+            Some(w) => wall += w,
+            None if i + 1 == segments.len() && last_wall.is_some() => {
+                wall += last_wall.unwrap_or(0.0)
+            }
+            None => unknown += 1,
+        }
+    }
+    if segments.is_empty() {
+        wall = last_wall.unwrap_or(0.0);
+    }
+    let wall = format!(
+        "{:.2}{}",
+        wall / 3600.0,
+        if unknown > 0 {
+            format!(" + ? ({unknown} of {} parts not recorded)", segments.len())
+        } else {
+            String::new()
+        }
+    );
+    let mut builds: Vec<String> = segments
+        .iter()
+        .filter_map(|seg| {
+            seg.get("git_hash")
+                .and_then(|v| v.as_str())
+                .map(String::from)
+        })
+        .collect();
+    builds.dedup();
+    if builds.is_empty() {
+        if let Some(h) = run.get("git_hash").and_then(|v| v.as_str()) {
+            builds.push(h.to_string());
+        }
+    }
+    let builds = if builds.is_empty() {
+        "–".to_string()
+    } else {
+        builds.join(", ")
+    };
+    (steps, wall, builds)
+}
+
+/// The file that marks a folder as a study's record ([`write_record`]).
+pub const RECORD_FILE: &str = "record.json";
+
+/// The row interval of a record's `series.csv` [s].
+pub const RECORD_EVERY: f64 = 0.01;
+
+/// Writes the record of the study in `study` (its `<case>/` run directories) into `record`:
+/// the study's own figures and table first (`study/figures/`; the flow fields of Figs. 13–15
+/// need its snapshots), then per case `case.toml`, `run.json`, `summary.json`, `series.csv`
+/// thinned to [`RECORD_EVERY`] ([`crate::output::series::thin`]: the impulses kept) and
+/// `fiber.csv` at the output times nearest to the mode changes and the end; the flow-field
+/// PNGs of Figs. 13–15, [`RECORD_FILE`], and the figures and table of the record (from the
+/// record alone, as `fibersph paper --figures-only --out RECORD` writes them again).
+/// Returns the files of the record's figures and table.
+pub fn write_record(study: &Path, record: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
+    let werr =
+        |p: &Path, e: &dyn std::fmt::Display| AnalysisError::Write(format!("{}: {e}", p.display()));
+    if let (Ok(a), Ok(b)) = (study.canonicalize(), record.canonicalize()) {
+        if a == b {
+            return Err(AnalysisError::Write(format!(
+                "{}: the record must be another folder than the study",
+                record.display()
+            )));
+        }
+    }
+    let quick = |dir: &Path| -> bool {
+        CASES.iter().any(|n| {
+            analysis::run_case_of(&dir.join(n)).is_ok_and(|c| c.domain.dx > 1.0e-3 * (1.0 + 1e-9))
+        })
+    };
+    let quick_study = quick(study);
+    figures_and_table(study, quick_study)?;
+    let mut kept = Vec::new();
+    for name in CASES {
+        let src = study.join(name);
+        if !src.join("series.csv").is_file() {
+            continue;
+        }
+        let dst = record.join(name);
+        std::fs::create_dir_all(&dst).map_err(|e| werr(&dst, &e))?;
+        for f in ["case.toml", "run.json", "summary.json"] {
+            if src.join(f).is_file() {
+                std::fs::copy(src.join(f), dst.join(f)).map_err(|e| werr(&dst.join(f), &e))?;
+            }
+        }
+        let series = src.join("series.csv");
+        let text = std::fs::read_to_string(&series).map_err(|e| werr(&series, &e))?;
+        let thin =
+            crate::output::series::thin(&text, RECORD_EVERY).map_err(|e| werr(&series, &e))?;
+        let path = dst.join("series.csv");
+        crate::output::write_atomic(&path, thin.as_bytes()).map_err(|e| werr(&path, &e))?;
+        let report = analysis::analyze(
+            &src,
+            &analysis::Options {
+                figures: false,
+                ..Default::default()
+            },
+        )?;
+        let mut want: Vec<f64> = report.modes.iter().map(|m| m.t_start).collect();
+        want.push(report.t_last);
+        if src.join("fiber.csv").is_file() {
+            fiber_rows_at(&src.join("fiber.csv"), &dst.join("fiber.csv"), &want)?;
+        }
+        kept.push(name);
+    }
+    let (from, to) = (study.join("figures"), record.join("figures"));
+    std::fs::create_dir_all(&to).map_err(|e| werr(&to, &e))?;
+    if let Ok(entries) = std::fs::read_dir(&from) {
+        for entry in entries.flatten() {
+            let n = entry.file_name().to_string_lossy().into_owned();
+            if ["fig13_", "fig14_", "fig15_"]
+                .iter()
+                .any(|p| n.starts_with(p))
+                && n.ends_with(".png")
+            {
+                std::fs::copy(entry.path(), to.join(&n)).map_err(|e| werr(&to.join(&n), &e))?;
+            }
+        }
+    }
+    let marker = serde_json::json!({
+        "written_by": format!("fibersph {} paper --out {} --record {}", crate::VERSION, study.display(), record.display()),
+        "written": crate::output::runinfo::now_utc(),
+        "git_hash": crate::output::runinfo::git_hash(),
+        "study": study.display().to_string(),
+        "series_every_s": RECORD_EVERY,
+        "cases": kept,
+    });
+    let path = record.join(RECORD_FILE);
+    let text = serde_json::to_string_pretty(&marker).expect("json");
+    crate::output::write_atomic(&path, text.as_bytes()).map_err(|e| werr(&path, &e))?;
+    figures_and_table(record, quick_study)
+}
+
+/// Copies the header of `fiber.csv` at `src` and its rows at the output times nearest to each
+/// of `want` [s] into `dst` (two passes over the file: its times, then the rows).
+fn fiber_rows_at(src: &Path, dst: &Path, want: &[f64]) -> Result<(), AnalysisError> {
+    use std::io::BufRead;
+    let werr =
+        |p: &Path, e: &dyn std::fmt::Display| AnalysisError::Write(format!("{}: {e}", p.display()));
+    let open = || -> Result<std::io::Lines<std::io::BufReader<std::fs::File>>, AnalysisError> {
+        Ok(std::io::BufReader::new(std::fs::File::open(src).map_err(|e| werr(src, &e))?).lines())
+    };
+    let first_cell = |line: &str| line.split(',').next().unwrap_or("").to_string();
+    let mut times: Vec<(String, f64)> = Vec::new();
+    for line in open()?.skip(1) {
+        let line = line.map_err(|e| werr(src, &e))?;
+        let cell = first_cell(&line);
+        if times.last().is_some_and(|(c, _)| *c == cell) {
+            continue;
+        }
+        if let Ok(t) = cell.parse::<f64>() {
+            times.push((cell, t));
+        }
+    }
+    let chosen: std::collections::HashSet<String> = want
+        .iter()
+        .filter_map(|&w| {
+            analysis::nearest(times.len(), |k| times[k].1, w).map(|k| times[k].0.clone())
+        })
+        .collect();
+    let mut out = String::new();
+    for (i, line) in open()?.enumerate() {
+        let line = line.map_err(|e| werr(src, &e))?;
+        if i == 0 || chosen.contains(&first_cell(&line)) {
+            out.push_str(&line);
+            out.push('\n');
+        }
+    }
+    crate::output::write_atomic(dst, out.as_bytes()).map_err(|e| werr(dst, &e))
 }
 
 /// The value of `col` at the sample nearest to `t` (None if the run ends before t − 1 ms).
@@ -323,7 +529,7 @@ fn fmt_fit(f: &Option<analysis::fit::PowerFit>) -> String {
     }
 }
 
-fn comparison(runs: &[CaseRun], quick: bool) -> String {
+fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# fibersph against Yang, Liu & Peng (2014)\n");
     let _ = writeln!(
@@ -343,11 +549,24 @@ fn comparison(runs: &[CaseRun], quick: bool) -> String {
             "The paper's resolution (dx = 1 mm).".to_string()
         }
     );
-    let _ = writeln!(s, "## Cases\n\n| case | dx [mm] | t reached [s] | u_mean at the end [m/s] |\n|---|---|---|---|");
-    for r in runs {
+    if record {
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {:.3} |",
+            "This folder is a record of a study (`{RECORD_FILE}` says which): each case's \
+             `case.toml`, `run.json`, `summary.json`, `series.csv` thinned to one row per {} ms \
+             (values at their times, forces as means over the kept intervals) and `fiber.csv` \
+             at the mode changes and the end. `fibersph paper --figures-only --out` this folder \
+             writes the table and the figures again from it; the flow fields of Figs. 13–15 \
+             are the study's (its snapshots are not kept).\n",
+            RECORD_EVERY * 1e3
+        );
+    }
+    let _ = writeln!(s, "## Cases\n\n| case | dx [mm] | t reached [s] | u_mean at the end [m/s] | steps | wall time [h] | builds (git) |\n|---|---|---|---|---|---|---|");
+    for r in runs {
+        let (steps, wall, builds) = run_summary(r.run.as_ref());
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.3} | {:.3} | {steps} | {wall} | {builds} |",
             r.name,
             r.case.domain.dx * 1e3,
             r.report.t_last,

@@ -585,6 +585,9 @@ fn account(info: &mut RunInfo, sim: &Simulation, started: Instant, first_step: u
     info.steps = sim.steps();
     info.t = sim.time();
     info.wall_s = wall_s;
+    if let Some(seg) = info.segments.last_mut() {
+        seg.wall_s = Some(wall_s);
+    }
     info.particle_updates_per_s = if wall_s > 0.0 {
         n_moving * steps_here / wall_s
     } else {

@@ -408,3 +408,204 @@ fn paper_interrupted_resumes_to_the_straight_result() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `fibersph paper --record`: the record of a (synthetic) study is small, runs nothing, and
+/// tells what the study does: its table's caption rows and exponents as the study's, its
+/// series thinned with the impulse kept, the fiber's shapes only at the mode changes and the
+/// end, the wall time summed over a resumed run's parts; `--figures-only` on the record
+/// writes the same table again.
+#[test]
+fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
+    let dir = tmpdir("record");
+    let (study, rec) = (dir.join("study"), dir.join("record"));
+    for (name, accel, alpha, beta, t_end) in [
+        ("paper-rigid-2.0", 1.2, 200.0, 2.0, 2.0),
+        ("paper-flex-3.3", 1.1, 30.0, 4.0 / 3.0, 1.2),
+        ("paper-flex-8.0", 1.6, 50.0, 4.0 / 3.0, 1.2),
+    ] {
+        synthetic_run(&study.join(name), name, accel, alpha, beta, t_end);
+    }
+    // A fiber.csv every 1 ms (3 particles) and a run.json of a run resumed once, on the 3.3 cm case.
+    let case33 = study.join("paper-flex-3.3");
+    let mut fiber = String::from("t [s],fiber [-],index [-],x [m],y [m]\n");
+    for i in 0..=1200 {
+        for k in 0..3 {
+            fiber.push_str(&format!(
+                "{},0,{k},0.1,{}\n",
+                i as f64 * 1e-3,
+                0.03 + 0.01 * k as f64
+            ));
+        }
+    }
+    std::fs::write(case33.join("fiber.csv"), fiber).unwrap();
+    std::fs::write(
+        case33.join("run.json"),
+        r#"{"steps": 20, "wall_s": 1800.0, "git_hash": "bbb",
+            "segments": [{"t": 0.0, "step": 0, "git_hash": "aaa", "started": "x", "wall_s": 3600.0},
+                         {"t": 1.0, "step": 10, "git_hash": "bbb", "started": "y"}]}"#,
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .args(["paper", "--out"])
+        .arg(&study)
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(rec.join("record.json").is_file());
+    let table_study = std::fs::read_to_string(study.join("paper_comparison.md")).unwrap();
+    let table_rec = std::fs::read_to_string(rec.join("paper_comparison.md")).unwrap();
+    // The caption and exponent rows are the study's (the fits of the thinned series to the
+    // printed digits); the record says what it is.
+    let rows = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| l.starts_with("| paper-") && !l.contains("wall time"))
+            .filter(|l| !l.contains(" | 1.2") || l.contains("not reached"))
+            .map(|l| {
+                // The exponent's ± and R² move with the thinning: compare β alone.
+                match l.find(" ± ") {
+                    Some(i) => l[..i].to_string(),
+                    None => l.to_string(),
+                }
+            })
+            .filter(|l| !l.contains("shedding onset") && !l.contains("breakpoint"))
+            .collect()
+    };
+    let (a, b) = (rows(&table_study), rows(&table_rec));
+    let caption_and_beta: Vec<&String> = a
+        .iter()
+        .filter(|l| l.contains(" % |") || l.contains("not reached") || l.contains("β"))
+        .collect();
+    assert!(caption_and_beta.len() >= 8, "{table_study}");
+    for l in caption_and_beta {
+        assert!(
+            b.contains(l),
+            "the study's row {l:?} not in the record's table\n{table_rec}"
+        );
+    }
+    assert!(table_rec.contains("record of a study"), "{table_rec}");
+    // The resumed run: 1 h + 0.5 h over two builds.
+    assert!(
+        table_rec.contains("| 20 | 1.50 | aaa, bbb |"),
+        "{table_rec}"
+    );
+    for name in ["paper-rigid-2.0", "paper-flex-3.3", "paper-flex-8.0"] {
+        let (full, thin) = (
+            std::fs::read_to_string(study.join(name).join("series.csv")).unwrap(),
+            std::fs::read_to_string(rec.join(name).join("series.csv")).unwrap(),
+        );
+        let (nf, nt) = (full.lines().count(), thin.lines().count());
+        assert!(
+            nt <= nf / 10 + 2 && nt > nf / 11,
+            "{name}: {nt} of {nf} lines"
+        );
+        assert!(
+            !rec.join(name).join("figures").exists(),
+            "{name}: the record has no figures of its own"
+        );
+        assert!(
+            rec.join(name).join("summary.json").is_file()
+                && rec.join(name).join("case.toml").is_file()
+        );
+    }
+    // The 3.3 cm fiber: U-shaped from the start, so its shapes at t = 0 and at the end.
+    let fib = std::fs::read_to_string(rec.join("paper-flex-3.3").join("fiber.csv")).unwrap();
+    let times: std::collections::BTreeSet<&str> = fib
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(times.into_iter().collect::<Vec<_>>(), ["0", "1.2"], "{fib}");
+    assert_eq!(fib.lines().count(), 1 + 2 * 3);
+    assert!(
+        rec.join("figures").join("fig02_u_mean.png").is_file()
+            || rec.join("figures").join("fig02_u_mean.svg").is_file()
+    );
+    // Again from the record alone: the same table.
+    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .args(["paper", "--figures-only", "--out"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(rec.join("paper_comparison.md")).unwrap(),
+        table_rec
+    );
+    assert!(!rec.join("paper-flex-3.3").join("figures").exists());
+    // A record needs a study, and is not the study's own folder.
+    for (from, to) in [(&rec.join("nothing"), &dir.join("r2")), (&study, &study)] {
+        let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+            .args(["paper", "--out"])
+            .arg(from)
+            .arg("--record")
+            .arg(to)
+            .output()
+            .unwrap();
+        assert!(
+            !out.status.success(),
+            "{} -> {}",
+            from.display(),
+            to.display()
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The shedding onset is found in the lift smoothed as the drag is (Eq. 26): an acoustic
+/// ringing of the 1 ms means (300 Hz, peak-to-peak the whole drag, from t = 0.5 s) is not
+/// shedding; a 15 Hz lift of 0.3 of the drag's amplitude from t = 1.2 s is.
+#[test]
+fn shedding_onset_is_not_the_acoustic_ringing_of_the_lift() {
+    let dir = tmpdir("ringing");
+    let name = "paper-flex-3.3";
+    let case = fibersph::case::parse(fibersph::case::builtin(name).unwrap(), name, &[]).unwrap();
+    std::fs::write(dir.join("case.toml"), case.to_toml()).unwrap();
+    let (xc, yc, l) = (
+        case.fiber[0].center[0],
+        case.fiber[0].center[1],
+        case.fiber[0].length,
+    );
+    let mut csv = String::from(
+        "t [s],u_mean [m/s],drag_x [N/m],drag_y [N/m],profile_length [m],end1_x [m],end1_y [m],end2_x [m],end2_y [m]\n",
+    );
+    let pi2 = 2.0 * std::f64::consts::PI;
+    for i in 0..=2000 {
+        let t = i as f64 * 1e-3;
+        let u = 1.2 * t;
+        let drag = 30.0 * u.powf(4.0 / 3.0);
+        let ringing = if t >= 0.5 {
+            0.5 * drag * (pi2 * 300.0 * t + 0.3).sin()
+        } else {
+            0.0
+        };
+        let shedding = if t >= 1.2 {
+            0.3 * drag * (pi2 * 15.0 * t).sin()
+        } else {
+            0.0
+        };
+        csv.push_str(&format!(
+            "{t},{u},{drag},{},{},{},{},{},{}\n",
+            ringing + shedding,
+            0.8 * l,
+            xc + 0.3 * l,
+            yc - 0.4 * l,
+            xc + 0.3 * l,
+            yc + 0.4 * l
+        ));
+    }
+    std::fs::write(dir.join("series.csv"), csv).unwrap();
+    let r = fibersph::analysis::analyze(&dir, &fibersph::analysis::Options::default()).unwrap();
+    let onset = r.shedding_onset.expect("the 15 Hz lift is shedding");
+    assert!((onset.t - 1.2).abs() < 0.03, "onset at {} s", onset.t);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -31,6 +31,10 @@ pub struct Options {
     pub thickness: Option<f64>,
     pub modes: ModeCriteria,
     pub shedding: SheddingCriteria,
+    /// Write the run's `figures/` (default); without, only `summary.json` (a study's record,
+    /// whose figures are the study's combined ones).
+    #[serde(skip)]
+    pub figures: bool,
 }
 
 /// When the lift counts as shedding: its peak-to-peak (less trend) over `window` s exceeds
@@ -61,6 +65,7 @@ impl Default for Options {
             thickness: None,
             modes: ModeCriteria::default(),
             shedding: SheddingCriteria::default(),
+            figures: true,
         }
     }
 }
@@ -279,14 +284,18 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
     let case = run_case_of(dir)?;
     let series = Table::read(&dir.join("series.csv"))?;
     let fig_dir = dir.join("figures");
-    std::fs::create_dir_all(&fig_dir)
-        .map_err(|e| AnalysisError::Write(format!("{}: {e}", fig_dir.display())))?;
+    if opt.figures {
+        std::fs::create_dir_all(&fig_dir)
+            .map_err(|e| AnalysisError::Write(format!("{}: {e}", fig_dir.display())))?;
+    }
     let t = series.col("t")?;
     let u = series.col("u_mean")?;
     let mut figures = Vec::new();
     let mut save = |f: Figure, stem: &str| -> Result<(), AnalysisError> {
-        f.write(&fig_dir, stem).map_err(AnalysisError::Write)?;
-        figures.push(stem.to_string());
+        if opt.figures {
+            f.write(&fig_dir, stem).map_err(AnalysisError::Write)?;
+            figures.push(stem.to_string());
+        }
         Ok(())
     };
     save(
@@ -311,7 +320,10 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
     let fiber = case.fiber.first();
     if let (Some(fc), Some(drag)) = (fiber, series.get("drag_x")) {
         let ly = series.col("profile_length")?;
-        let ds = smooth::smooth(t, drag, opt.smoothing_length);
+        // The drag column holds means over the intervals since the previous rows: smoothed
+        // from the intervals' middles to the rows' times, where u_mean and the shape are.
+        let middles = smooth::interval_middles(t);
+        let ds = smooth::smooth_at(t, &middles, drag, opt.smoothing_length);
         save(
             Figure::new("Smoothed and raw drag (Fig. 8)", "t [s]", "drag_x [N/m]")
                 .with(Series::new(
@@ -421,9 +433,13 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
             "end_y_vs_u",
         )?;
         if let Some(lift) = series.get("drag_y") {
+            // The lift smoothed as the drag is (Eq. 26): the acoustic ringing of the weakly
+            // compressible fluid (c / L_x = 250 Hz and its overtones in the paper's channel)
+            // swings the 1 ms means of the lift by more than the shedding does.
+            let ls = smooth::smooth_at(t, &middles, lift, opt.smoothing_length);
             report.shedding_onset = modes::shedding_onset(
                 t,
-                lift,
+                &ls,
                 &ds,
                 opt.shedding.window,
                 opt.shedding.fraction,
@@ -431,11 +447,17 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
             )
             .map(|(t_on, i)| Onset { t: t_on, u: u[i] });
             save(
-                Figure::new("Lift on the fiber", "t [s]", "drag_y [N/m]").with(Series::new(
-                    "drag_y",
-                    zip(t, lift),
-                    Style::Line,
-                )),
+                Figure::new("Lift on the fiber", "t [s]", "drag_y [N/m]")
+                    .with(Series::new(
+                        "drag_y (interval means)",
+                        zip(t, lift),
+                        Style::Line,
+                    ))
+                    .with(Series::new(
+                        format!("smoothed, Eq. 26, h_t = {} s", opt.smoothing_length),
+                        zip(t, &ls),
+                        Style::Line,
+                    )),
                 "lift",
             )?;
         }
@@ -462,7 +484,7 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         }
         chosen.push(last);
     }
-    for k in chosen {
+    for k in chosen.into_iter().filter(|_| opt.figures) {
         let (ts, file) = &snaps[k];
         // A snapshot from an older build without vorticity is skipped.
         match flow_field(dir, &case, *ts, file) {

@@ -483,10 +483,20 @@ mod tests {
                 (info.color_type, info.bit_depth),
                 (png::ColorType::Rgb, png::BitDepth::Eight)
             );
-            assert_eq!((info.width, info.height), (1290, 900), "1.5 x the SVG's 860 x 600");
+            assert_eq!(
+                (info.width, info.height),
+                (1290, 900),
+                "1.5 x the SVG's 860 x 600"
+            );
             assert_eq!(&px[..3], &[255, 255, 255], "white background");
-            let dark = px.chunks_exact(3).filter(|p| p.iter().all(|&c| c < 128)).count();
-            assert!(dark > 1000, "axes, text and points drawn: {dark} dark pixels");
+            let dark = px
+                .chunks_exact(3)
+                .filter(|p| p.iter().all(|&c| c < 128))
+                .count();
+            assert!(
+                dark > 1000,
+                "axes, text and points drawn: {dark} dark pixels"
+            );
             // 47 kB; tiny-skia's own encoder (fast deflate, RGBA) wrote this figure in 181 kB.
             assert!(png.len() < 100_000, "{} bytes", png.len());
         }

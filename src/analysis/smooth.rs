@@ -19,14 +19,20 @@ pub fn kernel(s: f64) -> f64 {
 /// Eq. (26) at every sample time of `t` (ascending) for values `v`, smoothing length `ht` [s]
 /// (> 0). Non-finite values are skipped. O(n · samples per window).
 pub fn smooth(t: &[f64], v: &[f64], ht: f64) -> Vec<f64> {
+    smooth_at(t, t, v, ht)
+}
+
+/// Eq. (26) at the times `at` (ascending) of the values `v` taken at the times `t`
+/// (ascending), smoothing length `ht` [s] (> 0): the smoothing of interval means placed at
+/// their intervals' middles, read at the rows' times. Non-finite values are skipped.
+pub fn smooth_at(at: &[f64], t: &[f64], v: &[f64], ht: f64) -> Vec<f64> {
     assert_eq!(t.len(), v.len());
     assert!(ht > 0.0, "smoothing length must be positive");
     let n = t.len();
     let reach = 2.0 * ht;
-    let mut out = Vec::with_capacity(n);
+    let mut out = Vec::with_capacity(at.len());
     let mut lo = 0;
-    for i in 0..n {
-        let s = t[i];
+    for &s in at {
         while lo < n && t[lo] < s - reach {
             lo += 1;
         }
@@ -43,6 +49,20 @@ pub fn smooth(t: &[f64], v: &[f64], ht: f64) -> Vec<f64> {
         out.push(if den > 0.0 { num / den } else { f64::NAN });
     }
     out
+}
+
+/// The middles of the intervals that the rows of a series' time column `t` end (the first
+/// row's own time: its forces are instantaneous), where `series.csv`'s interval means belong.
+pub fn interval_middles(t: &[f64]) -> Vec<f64> {
+    (0..t.len())
+        .map(|i| {
+            if i == 0 {
+                t[0]
+            } else {
+                0.5 * (t[i - 1] + t[i])
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -73,6 +93,36 @@ mod tests {
         }
         // At the ends the window is one-sided: the mean lags the ramp (documented).
         assert!(s[0] > ramp[0]);
+    }
+
+    #[test]
+    fn interval_means_at_their_middles_have_no_lag() {
+        // The means over 10 ms intervals of a ramp, written at the intervals' ends: read at the
+        // rows' times they are the ramp there (away from the ends), where placed at the rows'
+        // times they lag it by half an interval.
+        let t: Vec<f64> = (0..300).map(|i| i as f64 * 1e-2).collect();
+        let ramp = |x: f64| 2.0 + 5.0 * x;
+        let means: Vec<f64> = (0..t.len())
+            .map(|i| {
+                if i == 0 {
+                    ramp(0.0)
+                } else {
+                    ramp(t[i] - 0.005)
+                }
+            })
+            .collect();
+        let mid = interval_middles(&t);
+        assert_eq!((mid[0], mid[1]), (0.0, 0.005));
+        let at_middles = smooth_at(&t, &mid, &means, 0.01);
+        let at_ends = smooth(&t, &means, 0.01);
+        for i in 5..t.len() - 5 {
+            assert!((at_middles[i] - ramp(t[i])).abs() < 1e-10, "t = {}", t[i]);
+            assert!(
+                (at_ends[i] - (ramp(t[i]) - 0.025)).abs() < 1e-10,
+                "t = {}",
+                t[i]
+            );
+        }
     }
 
     #[test]

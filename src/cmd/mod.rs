@@ -282,11 +282,13 @@ pub fn run_study(
 
 /// `fibersph paper`: the four cases (kept, resumed or run; `jobs` at a time), then the
 /// figures and the comparison table.
+#[allow(clippy::too_many_arguments)]
 pub fn paper(
     quick: bool,
     out: Option<PathBuf>,
     t_end: Option<f64>,
     figures_only: bool,
+    record: Option<PathBuf>,
     extra: Vec<String>,
     jobs: usize,
     threads: Option<usize>,
@@ -297,6 +299,23 @@ pub fn paper(
     }
     let out = out
         .unwrap_or_else(|| PathBuf::from("runs").join(if quick { "paper-quick" } else { "paper" }));
+    if let Some(record) = record {
+        if !paper::CASES
+            .iter()
+            .any(|n| out.join(n).join("series.csv").is_file())
+        {
+            bail!(
+                "{}: no case of the study there (a folder per case with its series.csv)",
+                out.display()
+            );
+        }
+        let files = paper::write_record(&out, &record)?;
+        println!("record of {} in {}:", out.display(), record.display());
+        for f in files {
+            println!("  {}", f.display());
+        }
+        return Ok(0);
+    }
     let threads = set_threads(threads)?;
     let mut set = paper::overrides(quick, t_end);
     set.extend(extra);

@@ -37,7 +37,8 @@ pub struct RunInfo {
     pub t_end: f64,
     pub n_fluid: usize,
     pub n_wall: usize,
-    /// Wall-clock time of the time loop [s].
+    /// Wall-clock time of the time loop [s] (of this process: since the resume for a resumed
+    /// run; `segments` holds each part's).
     pub wall_s: f64,
     /// Particle (fluid and fiber) updates per second of wall-clock time.
     pub particle_updates_per_s: f64,
@@ -70,6 +71,10 @@ pub struct Segment {
     pub git_hash: Option<String>,
     /// When it started, UTC, ISO 8601.
     pub started: String,
+    /// Wall-clock time of its time loop [s] (so far, while it runs; absent in the files of
+    /// older builds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_s: Option<f64>,
 }
 
 impl Segment {
@@ -80,6 +85,7 @@ impl Segment {
             step,
             git_hash: info.git_hash.clone(),
             started: info.started.clone(),
+            wall_s: None,
         }
     }
 }

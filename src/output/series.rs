@@ -316,9 +316,238 @@ impl FiberWriter {
     }
 }
 
+/// Whether `series.csv` column `name` (its header cell) holds means over the interval since the
+/// previous row (the forces and the momentum residual) rather than the value at the row's time.
+pub fn is_interval_mean(name: &str) -> bool {
+    name.starts_with("wall_force_")
+        || name.starts_with("drag_")
+        || name.starts_with("momentum_residual")
+}
+
+/// A `series.csv` text thinned to one row per `every` seconds, with the meaning of every
+/// column kept: the first row, then the first row at or past each multiple of `every`, and the
+/// last row. A kept row's values at its time (t, u_mean, the fiber's ends, …) are copied as
+/// written; its interval means ([`is_interval_mean`]) are the time-weighted means of the rows
+/// since the previous kept row, so the impulse of every force over the run is unchanged. Empty
+/// cells are left out of a mean (a mean of none is empty). The record of a long run
+/// (`fibersph paper --record`) keeps its series this way.
+pub fn thin(text: &str, every: f64) -> Result<String, String> {
+    if !(every > 0.0 && every.is_finite()) {
+        return Err(format!(
+            "the thinning interval must be a positive time in s, got {every}"
+        ));
+    }
+    let mut lines = text.lines();
+    let header = lines.next().ok_or("an empty series")?;
+    let names: Vec<&str> = header
+        .split(',')
+        .map(|c| c.split(" [").next().unwrap_or(c))
+        .collect();
+    if names.first() != Some(&"t") {
+        return Err(format!("the first column is not t [s]: {header:?}"));
+    }
+    let mean: Vec<bool> = names.iter().map(|n| is_interval_mean(n)).collect();
+    let mut out = String::with_capacity(text.len() / 4);
+    out.push_str(header);
+    out.push('\n');
+    // Per column: the sum of dt·value and of dt over the rows since the last kept row.
+    let mut sum = vec![(0.0_f64, 0.0_f64); names.len()];
+    let (mut t_prev, mut bucket, mut pending): (Option<f64>, i64, Option<Vec<&str>>) =
+        (None, 0, None);
+    let emit = |out: &mut String, cells: &[&str], sum: &mut [(f64, f64)]| {
+        for (k, cell) in cells.iter().enumerate() {
+            if k > 0 {
+                out.push(',');
+            }
+            if mean[k] {
+                let (vs, ws) = sum[k];
+                if ws > 0.0 {
+                    out.push_str(&format!("{:.9e}", vs / ws));
+                }
+            } else {
+                out.push_str(cell);
+            }
+        }
+        out.push('\n');
+        sum.iter_mut().for_each(|s| *s = (0.0, 0.0));
+    };
+    for (n, line) in lines.enumerate() {
+        if line.is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != names.len() {
+            return Err(format!(
+                "row {}: {} cells, the header has {}",
+                n + 1,
+                cells.len(),
+                names.len()
+            ));
+        }
+        let t: f64 = cells[0]
+            .parse()
+            .map_err(|e| format!("row {}: t {:?}: {e}", n + 1, cells[0]))?;
+        let Some(tp) = t_prev else {
+            // The first row: instantaneous forces, kept as it is.
+            out.push_str(line);
+            out.push('\n');
+            t_prev = Some(t);
+            bucket = (t / every + 1e-9).floor() as i64;
+            continue;
+        };
+        let dt = t - tp;
+        if dt <= 0.0 {
+            return Err(format!("row {}: t = {t} s does not increase", n + 1));
+        }
+        for (k, cell) in cells.iter().enumerate() {
+            if mean[k] && !cell.is_empty() {
+                let v: f64 = cell
+                    .parse()
+                    .map_err(|e| format!("row {}: {} {cell:?}: {e}", n + 1, names[k]))?;
+                sum[k].0 += dt * v;
+                sum[k].1 += dt;
+            }
+        }
+        t_prev = Some(t);
+        let b = (t / every + 1e-9).floor() as i64;
+        if b > bucket {
+            bucket = b;
+            emit(&mut out, &cells, &mut sum);
+            pending = None;
+        } else {
+            pending = Some(cells);
+        }
+    }
+    if let Some(cells) = pending {
+        emit(&mut out, &cells, &mut sum);
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A series every 1 ms (a little past the grid, as a run's rows are) with drag_x = k and
+    /// the residual k in row k (empty in the first), u_mean = 2k, the lift empty.
+    fn synthetic_series(rows: usize) -> String {
+        let mut s = String::from(
+            "t [s],step [-],u_mean [m/s],drag_x [N/m],drag_y [N/m],momentum_residual [N/m]\n",
+        );
+        for k in 0..rows {
+            let res = if k == 0 { String::new() } else { k.to_string() };
+            s.push_str(&format!(
+                "{:.9e},{},{},{k},,{res}\n",
+                k as f64 * 1e-3 + 1e-7,
+                10 * k,
+                2 * k
+            ));
+        }
+        s
+    }
+
+    fn cells(text: &str) -> Vec<Vec<String>> {
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect()
+    }
+
+    #[test]
+    fn thinning_keeps_values_at_their_times_and_means_over_the_kept_interval() {
+        let full = synthetic_series(26);
+        let thin = thin(&full, 0.01).unwrap();
+        assert_eq!(thin.lines().next(), full.lines().next(), "the header");
+        let rows = cells(&thin);
+        // Rows 0, 10, 20 and the last, 25.
+        let steps: Vec<&str> = rows.iter().map(|r| r[1].as_str()).collect();
+        assert_eq!(steps, ["0", "100", "200", "250"]);
+        assert_eq!(
+            thin.lines().nth(1),
+            full.lines().nth(1),
+            "the first row as written"
+        );
+        let u: Vec<&str> = rows.iter().map(|r| r[2].as_str()).collect();
+        assert_eq!(
+            u,
+            ["0", "20", "40", "50"],
+            "values at the row's time, copied"
+        );
+        // The means of rows 1-10, 11-20 and 21-25 (equal intervals).
+        for (row, want) in rows[1..].iter().zip([5.5, 15.5, 23.0]) {
+            for col in [3, 5] {
+                let v: f64 = row[col].parse().unwrap();
+                assert!((v - want).abs() < 1e-9, "column {col}: {v} against {want}");
+            }
+            assert_eq!(row[4], "", "an empty column stays empty");
+        }
+    }
+
+    #[test]
+    fn thinning_keeps_the_impulse_of_unevenly_spaced_rows() {
+        let mut full = String::from("t [s],u_mean [m/s],drag_x [N/m],wall_force_x [N/m]\n");
+        let (mut t, mut seed) = (0.0_f64, 7u64);
+        for k in 0..1000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let r = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            if k > 0 {
+                t += 1e-4 + 2e-3 * r;
+            }
+            let drag = 50.0 + 30.0 * (40.0 * t).sin() + r;
+            full.push_str(&format!("{t:.9e},{},{drag:.9e},{:.9e}\n", t * 2.0, -drag));
+        }
+        let impulse = |text: &str, col: usize| -> f64 {
+            let mut prev: Option<f64> = None;
+            let mut sum = 0.0;
+            for r in cells(text) {
+                let t: f64 = r[0].parse().unwrap();
+                if let Some(p) = prev {
+                    sum += (t - p) * r[col].parse::<f64>().unwrap();
+                }
+                prev = Some(t);
+            }
+            sum
+        };
+        for every in [0.01, 0.037, 1.0] {
+            let thin = thin(&full, every).unwrap();
+            assert!(cells(&thin).len() < 1000 / 4, "every {every}: thinned");
+            for col in [2, 3] {
+                let (a, b) = (impulse(&full, col), impulse(&thin, col));
+                assert!(
+                    (a - b).abs() < 1e-9 * a.abs(),
+                    "every {every}, column {col}: {a} against {b}"
+                );
+            }
+            // The last row is kept.
+            assert_eq!(
+                cells(&thin).last().unwrap()[0],
+                cells(&full).last().unwrap()[0]
+            );
+        }
+    }
+
+    #[test]
+    fn thinning_refuses_what_is_not_a_series() {
+        assert!(
+            thin("t [s],drag_x [N/m]\n0,1\n", 0.0).is_err(),
+            "no interval"
+        );
+        assert!(thin("", 0.01).is_err(), "empty");
+        assert!(thin("u [m/s],drag_x [N/m]\n0,1\n", 0.01)
+            .unwrap_err()
+            .contains("first column"));
+        assert!(thin("t [s],drag_x [N/m]\n0,1\n0,2\n", 0.01)
+            .unwrap_err()
+            .contains("increase"));
+        assert!(thin("t [s],drag_x [N/m]\n0,1\n1,2,3\n", 0.01)
+            .unwrap_err()
+            .contains("cells"));
+        assert!(thin("t [s],drag_x [N/m]\n0,1\n1,x\n", 0.01)
+            .unwrap_err()
+            .contains("drag_x"));
+    }
 
     #[test]
     fn resume_refuses_a_file_with_other_columns() {
