@@ -381,6 +381,36 @@ fn run_summary(run: Option<&serde_json::Value>) -> (String, String, String) {
     (steps, wall, builds)
 }
 
+/// The case keys a run changed when it was resumed (`fibersph resume --set`), as a table
+/// cell: "from t = T s: KEY=VALUE, …" per change, leaving out the end time and the outputs
+/// (they do not change the physics); "none" if there were none.
+fn run_changes(run: Option<&serde_json::Value>) -> String {
+    let changes = run
+        .and_then(|r| r.get("changes"))
+        .and_then(|c| c.as_array())
+        .cloned()
+        .unwrap_or_default();
+    let cells: Vec<String> = changes
+        .iter()
+        .filter_map(|c| {
+            let t = c.get("t")?.as_f64()?;
+            let keys: Vec<&str> = c
+                .get("set")?
+                .as_array()?
+                .iter()
+                .filter_map(|k| k.as_str())
+                .filter(|k| !k.starts_with("time.t_end=") && !k.starts_with("output."))
+                .collect();
+            (!keys.is_empty()).then(|| format!("from t = {t:.3} s: {}", keys.join(", ")))
+        })
+        .collect();
+    if cells.is_empty() {
+        "none".into()
+    } else {
+        cells.join("; ")
+    }
+}
+
 /// The file that marks a folder as a study's record ([`write_record`]).
 pub const RECORD_FILE: &str = "record.json";
 
@@ -561,16 +591,17 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             RECORD_EVERY * 1e3
         );
     }
-    let _ = writeln!(s, "## Cases\n\n| case | dx [mm] | t reached [s] | u_mean at the end [m/s] | steps | wall time [h] | builds (git) |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "## Cases\n\n| case | dx [mm] | t reached [s] | u_mean at the end [m/s] | steps | wall time [h] | builds (git) | changed on resuming |\n|---|---|---|---|---|---|---|---|");
     for r in runs {
         let (steps, wall, builds) = run_summary(r.run.as_ref());
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {:.3} | {steps} | {wall} | {builds} |",
+            "| {} | {} | {:.3} | {:.3} | {steps} | {wall} | {builds} | {} |",
             r.name,
             r.case.domain.dx * 1e3,
             r.report.t_last,
-            r.report.u_last
+            r.report.u_last,
+            run_changes(r.run.as_ref())
         );
     }
     let _ = writeln!(s, "\n## Mean velocity at the figure-caption times (Figs. 13–15)\n\n| case | t [s] | paper u [m/s] | ours [m/s] | difference |\n|---|---|---|---|---|");

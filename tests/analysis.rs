@@ -441,6 +441,7 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
     std::fs::write(
         case33.join("run.json"),
         r#"{"steps": 20, "wall_s": 1800.0, "git_hash": "bbb",
+            "changes": [{"t": 1.0, "step": 10, "set": ["time.t_end=2", "fluid.density_diffusion=0.1", "output.vtk_every=0"]}],
             "segments": [{"t": 0.0, "step": 0, "git_hash": "aaa", "started": "x", "wall_s": 3600.0},
                          {"t": 1.0, "step": 10, "git_hash": "bbb", "started": "y"}]}"#,
     )
@@ -491,7 +492,12 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
     assert!(table_rec.contains("record of a study"), "{table_rec}");
     // The resumed run: 1 h + 0.5 h over two builds.
     assert!(
-        table_rec.contains("| 20 | 1.50 | aaa, bbb |"),
+        table_rec
+            .contains("| 20 | 1.50 | aaa, bbb | from t = 1.000 s: fluid.density_diffusion=0.1 |"),
+        "{table_rec}"
+    );
+    assert!(
+        table_rec.contains("| paper-flex-8.0 | 1 | 1.200 | 1.920 | – | – | – | none |"),
         "{table_rec}"
     );
     for name in ["paper-rigid-2.0", "paper-flex-3.3", "paper-flex-8.0"] {

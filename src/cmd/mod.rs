@@ -281,7 +281,8 @@ pub fn run_study(
 }
 
 /// `fibersph paper`: the four cases (kept, resumed or run; `jobs` at a time), then the
-/// figures and the comparison table.
+/// figures and the comparison table; with `record`, nothing run: the record of the study in
+/// `out` written there.
 #[allow(clippy::too_many_arguments)]
 pub fn paper(
     quick: bool,
