@@ -16,6 +16,27 @@ fn tmpdir(tag: &str) -> PathBuf {
 /// noise, the fiber's ends 0.3 L downstream of its centre (U-shaped), flapping at 8 Hz from
 /// t = 1.5 s, and a lift oscillating at 40 Hz from t = 1.0 s.
 fn synthetic_run(dir: &std::path::Path, name: &str, accel: f64, alpha: f64, beta: f64, t_end: f64) {
+    let pi2 = 2.0 * std::f64::consts::PI;
+    let lift = |t: f64, drag: f64| {
+        if t >= 1.0 {
+            0.4 * drag * (pi2 * 40.0 * t).sin()
+        } else {
+            0.0
+        }
+    };
+    synthetic_run_with_lift(dir, name, accel, alpha, beta, t_end, lift);
+}
+
+/// [`synthetic_run`] with the lift `lift(t, drag)` [N/m].
+fn synthetic_run_with_lift(
+    dir: &std::path::Path,
+    name: &str,
+    accel: f64,
+    alpha: f64,
+    beta: f64,
+    t_end: f64,
+    lift: impl Fn(f64, f64) -> f64,
+) {
     std::fs::create_dir_all(dir).unwrap();
     let case = fibersph::case::parse(fibersph::case::builtin(name).unwrap(), name, &[]).unwrap();
     std::fs::write(dir.join("case.toml"), case.to_toml()).unwrap();
@@ -45,11 +66,7 @@ fn synthetic_run(dir: &std::path::Path, name: &str, accel: f64, alpha: f64, beta
         } else {
             0.0
         };
-        let lift = if t >= 1.0 {
-            0.4 * drag * (pi2 * 40.0 * t).sin()
-        } else {
-            0.0
-        };
+        let lift = lift(t, drag);
         csv.push_str(&format!(
             "{t},{u},{drag},{lift},{},{},{},{},{}\n",
             2.0 * half,
@@ -573,22 +590,8 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
 #[test]
 fn shedding_onset_is_not_the_acoustic_ringing_of_the_lift() {
     let dir = tmpdir("ringing");
-    let name = "paper-flex-3.3";
-    let case = fibersph::case::parse(fibersph::case::builtin(name).unwrap(), name, &[]).unwrap();
-    std::fs::write(dir.join("case.toml"), case.to_toml()).unwrap();
-    let (xc, yc, l) = (
-        case.fiber[0].center[0],
-        case.fiber[0].center[1],
-        case.fiber[0].length,
-    );
-    let mut csv = String::from(
-        "t [s],u_mean [m/s],drag_x [N/m],drag_y [N/m],profile_length [m],end1_x [m],end1_y [m],end2_x [m],end2_y [m]\n",
-    );
     let pi2 = 2.0 * std::f64::consts::PI;
-    for i in 0..=2000 {
-        let t = i as f64 * 1e-3;
-        let u = 1.2 * t;
-        let drag = 30.0 * u.powf(4.0 / 3.0);
+    let lift = |t: f64, drag: f64| {
         let ringing = if t >= 0.5 {
             0.5 * drag * (pi2 * 300.0 * t + 0.3).sin()
         } else {
@@ -599,17 +602,9 @@ fn shedding_onset_is_not_the_acoustic_ringing_of_the_lift() {
         } else {
             0.0
         };
-        csv.push_str(&format!(
-            "{t},{u},{drag},{},{},{},{},{},{}\n",
-            ringing + shedding,
-            0.8 * l,
-            xc + 0.3 * l,
-            yc - 0.4 * l,
-            xc + 0.3 * l,
-            yc + 0.4 * l
-        ));
-    }
-    std::fs::write(dir.join("series.csv"), csv).unwrap();
+        ringing + shedding
+    };
+    synthetic_run_with_lift(&dir, "paper-flex-3.3", 1.2, 30.0, 4.0 / 3.0, 2.0, lift);
     let r = fibersph::analysis::analyze(&dir, &fibersph::analysis::Options::default()).unwrap();
     let onset = r.shedding_onset.expect("the 15 Hz lift is shedding");
     assert!((onset.t - 1.2).abs() < 0.03, "onset at {} s", onset.t);
