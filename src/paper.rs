@@ -106,6 +106,14 @@ const FLAPPING: [(&str, f64); 3] = [
 /// In a record ([`write_record`]: `out` holds [`RECORD_FILE`]) the cases get no `figures/` of
 /// their own and the table says so.
 pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, AnalysisError> {
+    Ok(analysed_figures_and_table(out, quick)?.0)
+}
+
+/// [`figures_and_table`], returning the analysed cases too.
+fn analysed_figures_and_table(
+    out: &Path,
+    quick: bool,
+) -> Result<(Vec<PathBuf>, Vec<CaseRun>), AnalysisError> {
     let record = out.join(RECORD_FILE).is_file();
     let opt = analysis::Options {
         figures: !record,
@@ -317,7 +325,7 @@ pub fn figures_and_table(out: &Path, quick: bool) -> Result<Vec<PathBuf>, Analys
     crate::output::write_atomic(&path, table.as_bytes())
         .map_err(|e| AnalysisError::Write(format!("{}: {e}", path.display())))?;
     written.push(path);
-    Ok(written)
+    Ok((written, runs))
 }
 
 /// Steps, wall time and builds of a `run.json`, as the table's cells: the wall time summed over
@@ -436,19 +444,15 @@ pub fn write_record(study: &Path, record: &Path) -> Result<Vec<PathBuf>, Analysi
             )));
         }
     }
-    let quick = |dir: &Path| -> bool {
-        CASES.iter().any(|n| {
-            analysis::run_case_of(&dir.join(n)).is_ok_and(|c| c.domain.dx > 1.0e-3 * (1.0 + 1e-9))
-        })
-    };
-    let quick_study = quick(study);
-    figures_and_table(study, quick_study)?;
+    let quick_study = CASES.iter().any(|n| {
+        analysis::run_case_of(&study.join(n)).is_ok_and(|c| c.domain.dx > 1.0e-3 * (1.0 + 1e-9))
+    });
+    // The study's own figures and table, and its cases' analyses (their mode changes).
+    let (_, runs) = analysed_figures_and_table(study, quick_study)?;
     let mut kept = Vec::new();
-    for name in CASES {
+    for r in &runs {
+        let name = r.name.as_str();
         let src = study.join(name);
-        if !src.join("series.csv").is_file() {
-            continue;
-        }
         let dst = record.join(name);
         std::fs::create_dir_all(&dst).map_err(|e| werr(&dst, &e))?;
         for f in ["case.toml", "run.json", "summary.json"] {
@@ -462,15 +466,8 @@ pub fn write_record(study: &Path, record: &Path) -> Result<Vec<PathBuf>, Analysi
             crate::output::series::thin(&text, RECORD_EVERY).map_err(|e| werr(&series, &e))?;
         let path = dst.join("series.csv");
         crate::output::write_atomic(&path, thin.as_bytes()).map_err(|e| werr(&path, &e))?;
-        let report = analysis::analyze(
-            &src,
-            &analysis::Options {
-                figures: false,
-                ..Default::default()
-            },
-        )?;
-        let mut want: Vec<f64> = report.modes.iter().map(|m| m.t_start).collect();
-        want.push(report.t_last);
+        let mut want: Vec<f64> = r.report.modes.iter().map(|m| m.t_start).collect();
+        want.push(r.report.t_last);
         if src.join("fiber.csv").is_file() {
             fiber_rows_at(&src.join("fiber.csv"), &dst.join("fiber.csv"), &want)?;
         }
