@@ -654,15 +654,21 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
         let fit = r.report.ushape_fit(r.series.get("u_mean").unwrap_or(&[]));
+        let show = |pick: fn(&analysis::UShapeFit) -> &Option<analysis::fit::PowerFit>| {
+            fit.as_ref()
+                .map_or("no U-shaped span".into(), |f| fmt_fit(pick(f)))
+        };
         let _ = writeln!(
             s,
-            "| {} | β in the U-shaped mode | 4/3 | {} |",
+            "| {} | β in the U-shaped mode, drag per unit profile length D/L_y (the quantity of Figs. 10–11) | 4/3 | {} |",
             r.name,
-            if let Some((_, fit)) = &fit {
-                fmt_fit(fit)
-            } else {
-                "no U-shaped span".into()
-            }
+            show(|f| &f.per_length)
+        );
+        let _ = writeln!(
+            s,
+            "| {} | β in the U-shaped mode, drag D (Alben et al.'s quantity) | (4/3 in Alben et al.) | {} |",
+            r.name,
+            show(|f| &f.drag)
         );
     }
     let _ = writeln!(
@@ -695,6 +701,25 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
                 )
             });
         let _ = writeln!(s, "| {} | vortex shedding onset | ≈ 1.5 | {ours} |", r.name);
+    }
+    for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
+        let bins: Vec<String> = r
+            .report
+            .end_swing
+            .iter()
+            .map(|b| format!("{:.1}–{:.1}: {:.2}", b.u_from, b.u_to, b.swing_over_length))
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {} | the ends' swing, largest peak-to-peak / L per u_mean bin [m/s] (flapping above 0.2) | \
+             \"swing slightly\" in the U shape, \"flap with large amplitude\" at the onset | {} |",
+            r.name,
+            if bins.is_empty() {
+                "no end points".to_string()
+            } else {
+                bins.join("; ")
+            }
+        );
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
         let modes: Vec<String> = r

@@ -112,9 +112,31 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
     assert_eq!(names, ["u-shape", "flapping"], "{modes:?}");
     let flap = &modes[1];
     let t_flap = flap["t_start"].as_f64().unwrap();
-    assert!((t_flap - 1.5).abs() < 0.06, "flapping from {t_flap}");
+    // Each end swings by 0.3 L peak to peak (threshold 0.2 L): the window [t − 0.05, t +
+    // 0.05] s must hold 0.069 s of the 8 Hz swing (past its first trough) before its peak-
+    // to-peak passes 0.2 L, so the onset is seen from t ≈ 1.52 s, later by what the trend
+    // taken off the window removes, and within one window of 1.5 s.
+    assert!(
+        (1.5..1.6).contains(&t_flap),
+        "flapping from {t_flap} (the swing starts at 1.5 s)"
+    );
     assert!((flap["u_start"].as_f64().unwrap() - 1.2 * t_flap).abs() < 1e-9);
     assert!((flap["frequency_hz"].as_f64().unwrap() - 8.0).abs() < 0.2);
+    // The ends' swing by u_mean (u = 1.2 t): none before the swing starts at u = 1.8 m/s,
+    // each end's 0.3 L peak to peak over the whole bins after it.
+    let bins = s["end_swing"].as_array().unwrap();
+    for b in bins {
+        let (from, swing) = (
+            b["u_from"].as_f64().unwrap(),
+            b["swing_over_length"].as_f64().unwrap(),
+        );
+        if from < 1.5 {
+            assert!(swing < 1e-9, "{b}");
+        } else if (2.0..3.0).contains(&from) {
+            assert!((swing - 0.3).abs() < 0.01, "{b}");
+        }
+    }
+    assert_eq!(bins.len(), 7, "0.5 m/s bins to u = 3.0 m/s: {bins:?}");
     let onset = s["shedding_onset"]["t"].as_f64().unwrap();
     assert!((onset - 1.0).abs() < 0.04, "shedding onset {onset}");
     for stem in [
@@ -337,9 +359,16 @@ fn paper_figures_only_reports_the_record_not_the_paper() {
     };
     let rigid = beta("paper-rigid-2.0", "β, all U ≥ 0.2 m/s");
     assert!((rigid - 2.0).abs() < 0.02, "rigid β {rigid}");
+    // The synthetic profile length is constant: the drag and the drag per unit profile
+    // length have the same exponent.
     for case in ["paper-flex-3.3", "paper-flex-5.0", "paper-flex-8.0"] {
-        let b = beta(case, "β in the U-shaped mode");
-        assert!((b - 4.0 / 3.0).abs() < 0.02, "{case}: β {b}");
+        for quantity in [
+            "β in the U-shaped mode, drag per unit profile length D/L_y (the quantity of Figs. 10–11)",
+            "β in the U-shaped mode, drag D (Alben et al.'s quantity)",
+        ] {
+            let b = beta(case, quantity);
+            assert!((b - 4.0 / 3.0).abs() < 0.02, "{case}, {quantity}: β {b}");
+        }
     }
     assert!(dir.join("figures").join("fig02_u_mean.svg").is_file());
     std::fs::remove_dir_all(&dir).unwrap();

@@ -150,6 +150,43 @@ impl Table {
     }
 }
 
+/// The width of the velocity bins of [`Report::end_swing`] [m/s].
+pub const SWING_BIN: f64 = 0.5;
+
+/// The ends' largest swing over a range of u_mean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SwingBin {
+    /// The bin [m/s].
+    pub u_from: f64,
+    pub u_to: f64,
+    /// The largest per-end peak-to-peak of y over the mode window, less its trend, over the
+    /// fiber length [-] (the `flapping` criterion flaps above `flap_amplitude`, 0.2).
+    pub swing_over_length: f64,
+}
+
+/// The ends' swing of `ends` binned by u_mean ([`Report::end_swing`]).
+pub fn swing_by_velocity(ends: &[EndSample], length: f64, window: f64) -> Vec<SwingBin> {
+    let swing = modes::swing(ends, window);
+    let mut bins: Vec<SwingBin> = Vec::new();
+    for (e, w) in ends.iter().zip(swing) {
+        if !(e.u.is_finite() && e.u >= 0.0) {
+            continue;
+        }
+        let k = (e.u / SWING_BIN).floor();
+        let u_from = k * SWING_BIN;
+        match bins.iter_mut().find(|b| b.u_from == u_from) {
+            Some(b) => b.swing_over_length = b.swing_over_length.max(w / length),
+            None => bins.push(SwingBin {
+                u_from,
+                u_to: u_from + SWING_BIN,
+                swing_over_length: w / length,
+            }),
+        }
+    }
+    bins.sort_by(|a, b| a.u_from.total_cmp(&b.u_from));
+    bins
+}
+
 /// The drag analysis of a run with a fiber in a fluid.
 #[derive(Debug, Clone, Serialize)]
 pub struct DragAnalysis {
@@ -187,25 +224,55 @@ pub struct Report {
     pub drag: Option<DragAnalysis>,
     pub modes: Vec<ModeSpan>,
     pub shedding_onset: Option<Onset>,
+    /// The ends' swing against u_mean: per bin of [`SWING_BIN`] m/s, the largest of
+    /// [`modes::swing`] over the bin's samples, over the fiber length (empty without a fiber).
+    pub end_swing: Vec<SwingBin>,
     /// The figures written (file stems in `figures/`).
     pub figures: Vec<String>,
     /// The smoothed drag of every sample [N/m] (Eq. 26; empty without a fiber), for callers
     /// that draw more figures from it; not written to `summary.json`.
     #[serde(skip)]
     pub drag_smoothed: Vec<f64>,
+    /// The fiber's profile length of every sample [m] (`profile_length` of `series.csv`;
+    /// empty without a fiber), the divisor of the drag per unit profile length that the
+    /// paper's Figs. 10–11 plot; not written to `summary.json`.
+    #[serde(skip)]
+    pub profile_length: Vec<f64>,
+}
+
+/// The power-law fits over the U-shaped mode ([`Report::ushape_fit`]).
+#[derive(Debug, Clone)]
+pub struct UShapeFit {
+    /// The velocity range of the fit [m/s].
+    pub range: (f64, f64),
+    /// D = αU^β of the drag itself [N/m] (Alben et al.'s quantity).
+    pub drag: Option<PowerFit>,
+    /// D/L_y = αU^β of the drag per unit profile length [N/m²], the quantity of the paper's
+    /// Figs. 10–11 (their captions), from which it reads β = 4/3.
+    pub per_length: Option<PowerFit>,
 }
 
 impl Report {
-    /// The power-law fit of the smoothed drag over the U-shaped mode (Sec. III B, the paper's
-    /// β = 4/3): from u_mean = max(the mode's start, 0.2 m/s) to the next mode's start; `u` is
-    /// the run's u_mean column. The velocity range and the fit (None with too few points);
-    /// None without a U-shaped span.
-    pub fn ushape_fit(&self, u: &[f64]) -> Option<((f64, f64), Option<PowerFit>)> {
+    /// The power-law fits of the smoothed drag, and of the smoothed drag per unit profile
+    /// length, over the U-shaped mode (Sec. III B, the paper's β = 4/3): from u_mean =
+    /// max(the mode's start, 0.2 m/s) to the next mode's start; `u` is the run's u_mean
+    /// column. A fit is None with too few points; the whole is None without a U-shaped span.
+    pub fn ushape_fit(&self, u: &[f64]) -> Option<UShapeFit> {
         let spans = &self.modes;
         let k = spans.iter().position(|m| m.mode == modes::Mode::UShape)?;
         let lo = spans[k].u_start.max(0.2);
         let hi = spans.get(k + 1).map_or(f64::INFINITY, |n| n.u_start);
-        Some(((lo, hi), fit::power_law(u, &self.drag_smoothed, lo, hi)))
+        let per_length: Vec<f64> = self
+            .drag_smoothed
+            .iter()
+            .zip(&self.profile_length)
+            .map(|(d, l)| d / l)
+            .collect();
+        Some(UShapeFit {
+            range: (lo, hi),
+            drag: fit::power_law(u, &self.drag_smoothed, lo, hi),
+            per_length: fit::power_law(u, &per_length, lo, hi),
+        })
     }
 
     /// What `fibersph analyze` prints of the run in `dir`: the samples, the fits, the
@@ -330,8 +397,10 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         drag: None,
         modes: Vec::new(),
         shedding_onset: None,
+        end_swing: Vec::new(),
         figures: Vec::new(),
         drag_smoothed: Vec::new(),
+        profile_length: Vec::new(),
     };
     let fiber = case.fiber.first();
     if let (Some(fc), Some(drag)) = (fiber, series.get("drag_x")) {
@@ -430,6 +499,7 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         let ends = end_samples(&series)?;
         let center = (fc.center[0], fc.center[1]);
         report.modes = modes::spans(&ends, fc.length, center, &opt.modes);
+        report.end_swing = swing_by_velocity(&ends, fc.length, opt.modes.window);
         save(
             Figure::new(
                 "End-point y against velocity (Fig. 7)",
@@ -488,6 +558,7 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         }
         report.drag = Some(analysis);
         report.drag_smoothed = ds;
+        report.profile_length = ly.to_vec();
     }
     // Flow fields: the last snapshot and the one nearest to the middle of the run.
     let snaps = fluid_snapshots(dir);

@@ -4,8 +4,10 @@
 //! Per sample, with the fiber length L and the midpoint (x_c, y_c):
 //!
 //! * `closed`: the two ends within `closed_gap`·L of each other;
-//! * `flapping`: the end-point y oscillates: over a window of `window` s around the sample the
-//!   peak-to-peak of (end1_y − end2_y), less its trend, exceeds `flap_amplitude`·L;
+//! * `flapping`: an end point's y oscillates (the paper's Fig. 7 plots the two ends' y): over a
+//!   window of `window` s around the sample the peak-to-peak of end1_y or of end2_y, less its
+//!   trend, exceeds `flap_amplitude`·L. Either end counts, so the ends swinging together (the
+//!   whole fiber swaying across the flow) flap as well as the ends swinging against each other;
 //! * `u-shape`: both ends downstream of the midpoint by more than `bent`·L and the shape
 //!   symmetric: |(end1_y − y_c) + (end2_y − y_c)| < `symmetry`·L;
 //! * `straight`: both ends within `bent`·L of the midpoint's x (little deflection);
@@ -95,25 +97,15 @@ pub struct ModeSpan {
 
 /// The mode of every sample (before the minimum-duration filter).
 pub fn classify(s: &[EndSample], length: f64, center: (f64, f64), c: &ModeCriteria) -> Vec<Mode> {
-    let n = s.len();
-    let sep: Vec<f64> = s.iter().map(|q| q.end1.1 - q.end2.1).collect();
-    let mut lo = 0;
-    let mut hi = 0;
-    (0..n)
+    let swing = swing(s, c.window);
+    (0..s.len())
         .map(|i| {
             let q = &s[i];
             let gap = ((q.end1.0 - q.end2.0).powi(2) + (q.end1.1 - q.end2.1).powi(2)).sqrt();
             if gap < c.closed_gap * length {
                 return Mode::Closed;
             }
-            // Window around the sample: peak-to-peak of the separation less its linear trend.
-            while lo < n && s[lo].t < q.t - 0.5 * c.window {
-                lo += 1;
-            }
-            while hi < n && s[hi].t <= q.t + 0.5 * c.window {
-                hi += 1;
-            }
-            if oscillation(&s[lo..hi], &sep[lo..hi]) > c.flap_amplitude * length {
+            if swing[i] > c.flap_amplitude * length {
                 return Mode::Flapping;
             }
             let down1 = q.end1.0 - center.0;
@@ -126,6 +118,27 @@ pub fn classify(s: &[EndSample], length: f64, center: (f64, f64), c: &ModeCriter
                 return Mode::UShape;
             }
             Mode::Other
+        })
+        .collect()
+}
+
+/// The swing of the ends at every sample [m]: over a window of `window` s around it, the
+/// peak-to-peak of end1_y and of end2_y, each less its least-squares line, the larger of the
+/// two (what `flapping` compares with `flap_amplitude`·L).
+pub fn swing(s: &[EndSample], window: f64) -> Vec<f64> {
+    let n = s.len();
+    let y1: Vec<f64> = s.iter().map(|q| q.end1.1).collect();
+    let y2: Vec<f64> = s.iter().map(|q| q.end2.1).collect();
+    let (mut lo, mut hi) = (0, 0);
+    (0..n)
+        .map(|i| {
+            while lo < n && s[lo].t < s[i].t - 0.5 * window {
+                lo += 1;
+            }
+            while hi < n && s[hi].t <= s[i].t + 0.5 * window {
+                hi += 1;
+            }
+            oscillation(&s[lo..hi], &y1[lo..hi]).max(oscillation(&s[lo..hi], &y2[lo..hi]))
         })
         .collect()
 }
@@ -162,7 +175,9 @@ pub fn spans(s: &[EndSample], length: f64, center: (f64, f64), c: &ModeCriteria)
         while j < s.len() && modes[j] == m {
             j += 1;
         }
-        let lasting = j == s.len() || s[j - 1].t - s[i].t >= c.min_duration;
+        // At the end of the run too: the last samples' window is half empty, and a change
+        // seen only there is the edge, not the fiber.
+        let lasting = s[j - 1].t - s[i].t >= c.min_duration;
         match out.last() {
             Some(last) if last.mode == m || !lasting => {}
             _ => out.push(ModeSpan {
@@ -328,6 +343,35 @@ mod tests {
         let f = sp[1].frequency_hz.unwrap();
         assert!((f - 12.0).abs() < 0.2, "frequency {f}");
         assert!((sp[1].amplitude.unwrap() - 0.006).abs() < 3e-4);
+    }
+
+    #[test]
+    fn ends_swinging_together_flap_and_a_small_swing_does_not() {
+        // A U whose two ends swing in phase at 10 Hz from 1 s: the separation stays constant,
+        // each end's y moves by 2a peak to peak. 2a = 0.3 L flaps (threshold 0.2 L); 2a =
+        // 0.08 L stays a U (its asymmetry, 2a at most, stays under the 0.1 L of `symmetry`).
+        for (p2p, flaps) in [(0.3 * L, true), (0.08 * L, false)] {
+            let s = track(|t| {
+                let d = 0.012;
+                let a = if t < 1.0 {
+                    0.0
+                } else {
+                    0.5 * p2p * (2.0 * std::f64::consts::PI * 10.0 * t).sin()
+                };
+                ((C.0 + d, C.1 - 0.012 + a), (C.0 + d, C.1 + 0.012 + a))
+            });
+            let sp = spans(&s, L, C, &ModeCriteria::default());
+            let modes: Vec<Mode> = sp.iter().map(|m| m.mode).collect();
+            if flaps {
+                assert_eq!(modes, vec![Mode::UShape, Mode::Flapping], "{sp:?}");
+                assert!((sp[1].t_start - 1.0).abs() < 0.05, "{:?}", sp[1]);
+                let f = sp[1].frequency_hz.unwrap();
+                assert!((f - 10.0).abs() < 0.2, "frequency {f}");
+                assert!((sp[1].amplitude.unwrap() - 0.5 * p2p).abs() < 3e-4);
+            } else {
+                assert_eq!(modes, vec![Mode::UShape], "{sp:?}");
+            }
+        }
     }
 
     #[test]

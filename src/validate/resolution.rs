@@ -148,10 +148,7 @@ pub fn numbers(dir: &Path, times: &[f64]) -> Result<RunNumbers, AnalysisError> {
             .map(|tc| window_mean(t, col, tc + 0.5 * WINDOW, WINDOW))
     };
     let report = analysis::analyze(dir, &analysis::Options::default())?;
-    let beta_ushape = report
-        .ushape_fit(u)
-        .and_then(|(_, fit)| fit)
-        .map(|f| f.beta);
+    let beta_ushape = report.ushape_fit(u).and_then(|f| f.drag).map(|f| f.beta);
     Ok(RunNumbers {
         dir: dir.to_path_buf(),
         dx: case.domain.dx,
