@@ -870,8 +870,14 @@ fn end_samples(series: &Table) -> Result<Vec<EndSample>, AnalysisError> {
         .collect())
 }
 
-/// The first fiber's shape at the output time nearest to the start of each mode span and at
-/// the end (from `fiber.csv`; none if the file is missing).
+/// The largest offset [s] between a mode change and the `fiber.csv` time that
+/// [`fiber_shapes`] shows for it: a shape farther from the change is another mode's (a record
+/// keeps the shapes at its own run's mode changes only).
+pub const SHAPE_OFFSET: f64 = 0.05;
+
+/// The first fiber's shape at the output time nearest to the start of each mode span (if
+/// within [`SHAPE_OFFSET`] of it) and at the end (from `fiber.csv`; none if the file is
+/// missing).
 pub fn fiber_shapes(
     path: &Path,
     spans: &[ModeSpan],
@@ -888,6 +894,9 @@ pub fn fiber_shapes(
         let Some((at, pts)) = first_fiber_at(&f, want)? else {
             continue;
         };
+        if label != "end of run" && (at - want).abs() > SHAPE_OFFSET {
+            continue;
+        }
         if out
             .iter()
             .any(|s| s.name.ends_with(&format!("t = {at:.3} s")))
@@ -972,6 +981,54 @@ fn write_summary(dir: &Path, report: &Report) -> Result<(), AnalysisError> {
 
 #[cfg(test)]
 mod tests {
+    /// A shape is shown for a mode change only if `fiber.csv` has one near it: a record that
+    /// keeps the shapes at another run's mode changes must not label a closed fiber as the
+    /// start of its flapping.
+    #[test]
+    fn a_mode_change_without_a_shape_near_it_shows_none() {
+        use super::modes::{Mode, ModeSpan};
+        let dir = std::env::temp_dir().join(format!("fibersph-shapes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("fiber.csv");
+        let mut csv = String::from("t [s],fiber [-],index [-],x [m],y [m]\n");
+        for t in [0.0, 0.5, 1.0] {
+            for i in 0..3 {
+                csv.push_str(&format!(
+                    "{t},0,{i},{},{}\n",
+                    0.1 + t * 0.01,
+                    0.04 + 0.005 * i as f64
+                ));
+            }
+        }
+        std::fs::write(&path, csv).unwrap();
+        let span = |mode, t_start| ModeSpan {
+            mode,
+            t_start,
+            u_start: t_start,
+            frequency_hz: None,
+            amplitude: None,
+        };
+        let spans = [
+            span(Mode::Straight, 0.0),
+            span(Mode::UShape, 0.52),
+            span(Mode::Flapping, 0.8),
+        ];
+        let names: Vec<String> = super::fiber_shapes(&path, &spans, 1.0)
+            .unwrap()
+            .into_iter()
+            .map(|s| s.name)
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "straight, t = 0.000 s",
+                "u-shape, t = 0.500 s",
+                "end of run, t = 1.000 s"
+            ]
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     /// A series read while its run appends to it, cut to the rows of an earlier read: every
     /// column the same length as that read's, and the rows themselves unchanged.
     #[test]
