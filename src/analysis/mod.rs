@@ -769,8 +769,12 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
     );
     let fiber_path = dir.join("fiber.csv");
     if fiber_path.is_file() {
-        if let Some((_, line)) = first_fiber_at(&Table::read(&fiber_path)?, t)? {
-            fig = fig.with(Series::new("fiber", line, Style::Line).colored((0, 0, 0)));
+        // Only a shape of about the snapshot's time ([`SHAPE_OFFSET`]): a record's fiber.csv
+        // holds the mode changes only.
+        if let Some((at, line)) = first_fiber_at(&Table::read(&fiber_path)?, t)? {
+            if (at - t).abs() <= SHAPE_OFFSET {
+                fig = fig.with(Series::new("fiber", line, Style::Line).colored((0, 0, 0)));
+            }
         }
     }
     Ok(fig)
