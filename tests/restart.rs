@@ -116,8 +116,6 @@ fn resume_refuses_a_changed_case() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A run started by a version that knew fewer case keys resumes: its `case.toml` lacks a key
-/// that has since been added (at its default), and its checkpoint holds the hash of that file.
 /// Writes the run in `dir` as a version before case key `key` (a line's first word) would
 /// have: its `case.toml` without that line, and the newest checkpoint with the hash the older
 /// version wrote, of its own case.toml (this version's case, parsed from it, has the key and
@@ -139,6 +137,8 @@ fn write_as_before_the_key(dir: &Path, key: &str) -> String {
     older
 }
 
+/// A run started by a version that knew fewer case keys resumes: its `case.toml` lacks a key
+/// that has since been added (at its default), and its checkpoint holds the hash of that file.
 #[test]
 fn resume_takes_a_case_written_before_a_key_was_added() {
     let case = builtin("vibration", &["time.t_end=0.002"]);

@@ -166,25 +166,24 @@ pub struct SwingBin {
 
 /// The ends' swing of `ends` binned by u_mean ([`Report::end_swing`]).
 pub fn swing_by_velocity(ends: &[EndSample], length: f64, window: f64) -> Vec<SwingBin> {
-    let swing = modes::swing(ends, window);
-    let mut bins: Vec<SwingBin> = Vec::new();
-    for (e, w) in ends.iter().zip(swing) {
-        if !(e.u.is_finite() && e.u >= 0.0) {
-            continue;
-        }
-        let k = (e.u / SWING_BIN).floor();
-        let u_from = k * SWING_BIN;
-        match bins.iter_mut().find(|b| b.u_from == u_from) {
-            Some(b) => b.swing_over_length = b.swing_over_length.max(w / length),
-            None => bins.push(SwingBin {
-                u_from,
-                u_to: u_from + SWING_BIN,
-                swing_over_length: w / length,
-            }),
+    // The largest swing per bin index ⌊u/SWING_BIN⌋, in the order of the bins.
+    let mut largest: std::collections::BTreeMap<u64, f64> = std::collections::BTreeMap::new();
+    for (e, w) in ends.iter().zip(modes::swing(ends, window)) {
+        if e.u.is_finite() && e.u >= 0.0 {
+            let v = largest
+                .entry((e.u / SWING_BIN) as u64)
+                .or_insert(w / length);
+            *v = v.max(w / length);
         }
     }
-    bins.sort_by(|a, b| a.u_from.total_cmp(&b.u_from));
-    bins
+    largest
+        .into_iter()
+        .map(|(k, swing_over_length)| SwingBin {
+            u_from: k as f64 * SWING_BIN,
+            u_to: (k + 1) as f64 * SWING_BIN,
+            swing_over_length,
+        })
+        .collect()
 }
 
 /// The drag analysis of a run with a fiber in a fluid.
@@ -233,11 +232,10 @@ pub struct Report {
     /// that draw more figures from it; not written to `summary.json`.
     #[serde(skip)]
     pub drag_smoothed: Vec<f64>,
-    /// The fiber's profile length of every sample [m] (`profile_length` of `series.csv`;
-    /// empty without a fiber), the divisor of the drag per unit profile length that the
-    /// paper's Figs. 10–11 plot; not written to `summary.json`.
+    /// The smoothed drag per unit profile length of every sample [N/m²] (D/L_y, the quantity
+    /// the paper's Figs. 10–11 plot; empty without a fiber); not written to `summary.json`.
     #[serde(skip)]
-    pub profile_length: Vec<f64>,
+    pub drag_per_length_smoothed: Vec<f64>,
 }
 
 /// The power-law fits over the U-shaped mode ([`Report::ushape_fit`]).
@@ -262,16 +260,10 @@ impl Report {
         let k = spans.iter().position(|m| m.mode == modes::Mode::UShape)?;
         let lo = spans[k].u_start.max(0.2);
         let hi = spans.get(k + 1).map_or(f64::INFINITY, |n| n.u_start);
-        let per_length: Vec<f64> = self
-            .drag_smoothed
-            .iter()
-            .zip(&self.profile_length)
-            .map(|(d, l)| d / l)
-            .collect();
         Some(UShapeFit {
             range: (lo, hi),
             drag: fit::power_law(u, &self.drag_smoothed, lo, hi),
-            per_length: fit::power_law(u, &per_length, lo, hi),
+            per_length: fit::power_law(u, &self.drag_per_length_smoothed, lo, hi),
         })
     }
 
@@ -400,7 +392,7 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         end_swing: Vec::new(),
         figures: Vec::new(),
         drag_smoothed: Vec::new(),
-        profile_length: Vec::new(),
+        drag_per_length_smoothed: Vec::new(),
     };
     let fiber = case.fiber.first();
     if let (Some(fc), Some(drag)) = (fiber, series.get("drag_x")) {
@@ -423,7 +415,8 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
                 )),
             "drag_smoothing",
         )?;
-        let analysis = drag_analysis(&case, fc.constraint, t, u, &ds, ly, opt);
+        let per_len: Vec<f64> = ds.iter().zip(ly).map(|(d, l)| d / l).collect();
+        let analysis = drag_analysis(&case, t, u, &ds, ly, &per_len, opt);
         let cd = drag_coefficient(&case, u, &ds, ly);
         let fit_line = |f: &Option<PowerFit>, name: &str| -> Option<Series> {
             f.map(|f| {
@@ -558,7 +551,7 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
         }
         report.drag = Some(analysis);
         report.drag_smoothed = ds;
-        report.profile_length = ly.to_vec();
+        report.drag_per_length_smoothed = per_len;
     }
     // Flow fields: the last snapshot and the one nearest to the middle of the run.
     let snaps = fluid_snapshots(dir);
@@ -769,12 +762,10 @@ pub fn flow_field(dir: &Path, case: &Case, t: f64, file: &Path) -> Result<Figure
     );
     let fiber_path = dir.join("fiber.csv");
     if fiber_path.is_file() {
-        // Only a shape of about the snapshot's time ([`SHAPE_OFFSET`]): a record's fiber.csv
-        // holds the mode changes only.
-        if let Some((at, line)) = first_fiber_at(&Table::read(&fiber_path)?, t)? {
-            if (at - t).abs() <= SHAPE_OFFSET {
-                fig = fig.with(Series::new("fiber", line, Style::Line).colored((0, 0, 0)));
-            }
+        // Only a shape of about the snapshot's time: a record's fiber.csv holds the mode
+        // changes only.
+        if let Some((_, line)) = first_fiber_at(&Table::read(&fiber_path)?, t, SHAPE_OFFSET)? {
+            fig = fig.with(Series::new("fiber", line, Style::Line).colored((0, 0, 0)));
         }
     }
     Ok(fig)
@@ -802,13 +793,15 @@ pub fn drag_coefficient(case: &Case, u: &[f64], drag: &[f64], ly: &[f64]) -> Vec
         .collect()
 }
 
+/// The drag analysis of the first fiber of `case`: `ds` its smoothed drag, `ly` its profile
+/// length and `per_len` = ds/ly per sample.
 fn drag_analysis(
     case: &Case,
-    constraint: Constraint,
     t: &[f64],
     u: &[f64],
     ds: &[f64],
     ly: &[f64],
+    per_len: &[f64],
     opt: &Options,
 ) -> DragAnalysis {
     let fit = fit::power_law(u, ds, opt.u_min, f64::INFINITY);
@@ -832,12 +825,8 @@ fn drag_analysis(
         Some(b) => fit::piecewise(u, ds, opt.u_min, f64::INFINITY, b),
         None => (None, None),
     };
-    let per_len: Vec<f64> = ds.iter().zip(ly).map(|(d, l)| d / l).collect();
-    let thickness = opt.thickness.unwrap_or(if constraint == Constraint::Rigid {
-        2.1e-6
-    } else {
-        1.6e-6
-    });
+    let rigid = case.fiber.first().map(|f| f.constraint) == Some(Constraint::Rigid);
+    let thickness = opt.thickness.unwrap_or(if rigid { 2.1e-6 } else { 1.6e-6 });
     let last = |v: &[f64]| {
         v.iter()
             .rev()
@@ -851,7 +840,7 @@ fn drag_analysis(
         u_break_detected: detected,
         fit_below,
         fit_above,
-        fit_per_length: fit::power_law(u, &per_len, opt.u_min, f64::INFINITY),
+        fit_per_length: fit::power_law(u, per_len, opt.u_min, f64::INFINITY),
         thickness,
         final_drag: last(ds),
         final_drag_coefficient: last(&cd),
@@ -891,16 +880,16 @@ pub fn fiber_shapes(
         return Ok(Vec::new());
     }
     let f = Table::read(path)?;
-    let mut wanted: Vec<(&str, f64)> = spans.iter().map(|s| (s.mode.name(), s.t_start)).collect();
-    wanted.push(("end of run", t_last));
+    let mut wanted: Vec<(&str, f64, f64)> = spans
+        .iter()
+        .map(|s| (s.mode.name(), s.t_start, SHAPE_OFFSET))
+        .collect();
+    wanted.push(("end of run", t_last, f64::INFINITY));
     let mut out: Vec<Series> = Vec::new();
-    for (label, want) in wanted {
-        let Some((at, pts)) = first_fiber_at(&f, want)? else {
+    for (label, want, max_offset) in wanted {
+        let Some((at, pts)) = first_fiber_at(&f, want, max_offset)? else {
             continue;
         };
-        if label != "end of run" && (at - want).abs() > SHAPE_OFFSET {
-            continue;
-        }
         if out
             .iter()
             .any(|s| s.name.ends_with(&format!("t = {at:.3} s")))
@@ -920,15 +909,21 @@ pub fn fiber_shapes(
 type Shape = (f64, Vec<(f64, f64)>);
 
 /// The first fiber's particle positions in `fiber.csv` (as `table`) at the output time
-/// nearest to `want` [s]; None for an empty file.
-fn first_fiber_at(table: &Table, want: f64) -> Result<Option<Shape>, AnalysisError> {
+/// nearest to `want` [s]; None for an empty file or where that time is more than
+/// `max_offset` [s] from `want`.
+fn first_fiber_at(
+    table: &Table,
+    want: f64,
+    max_offset: f64,
+) -> Result<Option<Shape>, AnalysisError> {
     let (t, fib, x, y) = (
         table.col("t")?,
         table.col("fiber")?,
         table.col("x")?,
         table.col("y")?,
     );
-    Ok(nearest(t.len(), |i| t[i], want).map(|k| {
+    let near = nearest(t.len(), |i| t[i], want).filter(|&k| (t[k] - want).abs() <= max_offset);
+    Ok(near.map(|k| {
         let at = t[k];
         let pts = (0..t.len())
             .filter(|&i| t[i] == at && fib[i] == 0.0)
