@@ -61,16 +61,6 @@ impl CubicSpline {
         self.alpha_over_h * (12.0 * q1 * q1 - 3.0 * q2 * q2)
     }
 
-    /// [`CubicSpline::dw_dr`] in single precision (feature `f32-pairs`, the precision study).
-    #[cfg(feature = "f32-pairs")]
-    #[inline(always)]
-    pub fn dw_dr_f32(&self, r: f32) -> f32 {
-        let s = r * self.inv_h as f32;
-        let q2 = (2.0 - s).max(0.0);
-        let q1 = (1.0 - s).max(0.0);
-        self.alpha_over_h as f32 * (12.0 * q1 * q1 - 3.0 * q2 * q2)
-    }
-
     /// F(r) = (dW/dr)/r [1/m⁴], so that ∇_a W_ab = F(r_ab) r_ab (r_ab = r_a − r_b).
     /// Finite as r → 0 (the limit is −12 α_d/h²).
     #[inline(always)]

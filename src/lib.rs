@@ -9,8 +9,11 @@
 //! | Eq. (5) cubic-spline kernel | [`kernel`] |
 //! | Eq. (9) continuity | [`fluid::continuity`] |
 //! | Eq. (11) equation of state | [`fluid::eos`] |
-//! | Eq. (12) pressure and viscous terms | [`fluid::momentum`] |
+//! | Eq. (12), the scheme of its terms | [`fluid::momentum`] |
+//! | Eq. (12) pressure term | [`fluid::pressure`] |
+//! | Eq. (12) viscous term (Morris) | [`fluid::viscosity`] |
 //! | Eq. (13) interparticle force | [`fluid::cohesion`] |
+//! | a pair term as a unit (force, wall rule) | [`fluid::term`] |
 //! | δ-SPH density diffusion (option) | [`fluid::diffusion`] |
 //! | particle shifting (option) | [`fluid::shifting`] |
 //! | Eqs. (14)–(18) fibers (EBG) | [`fiber`] |

@@ -18,7 +18,8 @@
 //! AVX2 the compiler keeps that loop scalar, and the per-particle loop is faster). Measured
 //! choices and what did not help: docs/performance.md, "Fourth stage".
 
-use super::rates::{density_pair, pair_force, total, wall_y, SideFields};
+use super::rates::{density_pair, pair_force, wall_y, SideFields};
+use super::term::{total, Terms};
 use super::{diffusion, FluidModel};
 use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::neighbors::min_image;
@@ -102,28 +103,34 @@ impl Isa {
 /// `#[inline(always)]` loop body is inlined and vectorised, and the plain call otherwise.
 macro_rules! for_isa {
     (fn $name:ident $(<$(const $c:ident: bool),+>)? = $body:ident($($arg:ident: $ty:ty),* $(,)?)) => {
+        for_isa!(@ $name [$($(const $c: bool),+)?] [$($($c),+)?] $body($($arg: $ty),*));
+    };
+    (fn $name:ident <$t:ident: $bound:ident $(, const $c:ident: bool)*> = $body:ident($($arg:ident: $ty:ty),* $(,)?)) => {
+        for_isa!(@ $name [$t: $bound $(, const $c: bool)*] [$t $(, $c)*] $body($($arg: $ty),*));
+    };
+    (@ $name:ident [$($g:tt)*] [$($p:tt)*] $body:ident($($arg:ident: $ty:ty),*)) => {
         #[allow(clippy::too_many_arguments)]
-        fn $name$(<$(const $c: bool),+>)?(isa: Isa, $($arg: $ty),*) {
+        fn $name<$($g)*>(isa: Isa, $($arg: $ty),*) {
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
             #[allow(clippy::too_many_arguments)]
-            unsafe fn avx2$(<$(const $c: bool),+>)?($($arg: $ty),*) {
-                $body$(::<$($c),+>)?($($arg),*)
+            unsafe fn avx2<$($g)*>($($arg: $ty),*) {
+                $body::<$($p)*>($($arg),*)
             }
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2")]
             #[allow(clippy::too_many_arguments)]
-            unsafe fn avx512$(<$(const $c: bool),+>)?($($arg: $ty),*) {
-                $body$(::<$($c),+>)?($($arg),*)
+            unsafe fn avx512<$($g)*>($($arg: $ty),*) {
+                $body::<$($p)*>($($arg),*)
             }
             match isa.0 {
                 // SAFETY: an `Isa` names an instruction set `Isa::available` detected on
                 // this CPU.
                 #[cfg(target_arch = "x86_64")]
-                Level::Avx2 => unsafe { avx2$(::<$($c),+>)?($($arg),*) },
+                Level::Avx2 => unsafe { avx2::<$($p)*>($($arg),*) },
                 #[cfg(target_arch = "x86_64")]
-                Level::Avx512 => unsafe { avx512$(::<$($c),+>)?($($arg),*) },
-                _ => $body$(::<$($c),+>)?($($arg),*),
+                Level::Avx512 => unsafe { avx512::<$($p)*>($($arg),*) },
+                _ => $body::<$($p)*>($($arg),*),
             }
         }
     };
@@ -239,8 +246,9 @@ for_isa!(fn density_isa<const DIFFUSION: bool> = density_body(
 /// contributes nothing).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn momentum_body<const COHESION: bool, const UNIFORM: bool>(
+fn momentum_body<S: Terms, const UNIFORM: bool>(
     m: &FluidModel,
+    terms: &S,
     x: &[f64],
     y: &[f64],
     s: SideFields,
@@ -259,7 +267,7 @@ fn momentum_body<const COHESION: bool, const UNIFORM: bool>(
     let len = tx.len();
     let (firsts, partners, ty) = (&firsts[..len], &partners[..len], &mut ty[..len]);
     let one = |k: usize| {
-        momentum_pair::<COHESION, UNIFORM>(m, x, y, s, (firsts, partners), length, fluid_mass, k)
+        momentum_pair::<S, UNIFORM>(m, terms, x, y, s, (firsts, partners), length, fluid_mass, k)
     };
     for k in 0..len {
         (tx[k], ty[k]) = one(k);
@@ -272,8 +280,9 @@ fn momentum_body<const COHESION: bool, const UNIFORM: bool>(
 /// [`FluidModel::fluid_mass`] is set), so neither is read.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn momentum_pair<const COHESION: bool, const UNIFORM: bool>(
+fn momentum_pair<S: Terms, const UNIFORM: bool>(
     m: &FluidModel,
+    terms: &S,
     x: &[f64],
     y: &[f64],
     s: SideFields,
@@ -295,7 +304,7 @@ fn momentum_pair<const COHESION: bool, const UNIFORM: bool>(
             s.get(i)
         }
     };
-    let [fx, fy] = total(&pair_force::<COHESION>(m, &side(a), &side(b), dx, dy, r2));
+    let [fx, fy] = total(&pair_force(m, terms, &side(a), &side(b), dx, dy, r2));
     let inside = r2 < m.kernel.support().powi(2);
     (if inside { fx } else { 0.0 }, if inside { fy } else { 0.0 })
 }
@@ -303,9 +312,10 @@ fn momentum_pair<const COHESION: bool, const UNIFORM: bool>(
 /// The force on the first particle of each of a band's fluid–fluid pairs into (`tx`, `ty`)
 /// (resized to the number of pairs), with `isa`; see [`momentum_body`].
 #[allow(clippy::too_many_arguments)]
-pub(super) fn momentum<const COHESION: bool>(
+pub(super) fn momentum<S: Terms>(
     isa: Isa,
     m: &FluidModel,
+    terms: &S,
     x: &[f64],
     y: &[f64],
     s: SideFields,
@@ -323,16 +333,17 @@ pub(super) fn momentum<const COHESION: bool>(
     // them (`MomentumSweep::band`).
     match m.fluid_mass {
         Some(mf) => {
-            momentum_isa::<COHESION, true>(isa, m, x, y, s, firsts, partners, length, mf, tx, ty)
+            momentum_isa::<S, true>(isa, m, terms, x, y, s, firsts, partners, length, mf, tx, ty)
         }
-        None => {
-            momentum_isa::<COHESION, false>(isa, m, x, y, s, firsts, partners, length, 0.0, tx, ty)
-        }
+        None => momentum_isa::<S, false>(
+            isa, m, terms, x, y, s, firsts, partners, length, 0.0, tx, ty,
+        ),
     }
 }
 
-for_isa!(fn momentum_isa<const COHESION: bool, const UNIFORM: bool> = momentum_body(
+for_isa!(fn momentum_isa<S: Terms, const UNIFORM: bool> = momentum_body(
     m: &FluidModel,
+    terms: &S,
     x: &[f64],
     y: &[f64],
     s: SideFields,
@@ -422,8 +433,9 @@ for_isa!(fn density_images_isa<const DIFFUSION: bool> = density_images_body(
 /// particle, for the scalar and the batch loops alike.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn image_force<const COHESION: bool>(
+pub(super) fn image_force<S: Terms>(
     m: &FluidModel,
+    terms: &S,
     walls: &MirrorWalls,
     x: &[f64],
     y: &[f64],
@@ -439,9 +451,10 @@ pub(super) fn image_force<const COHESION: bool>(
     let wy = wall_y(e, walls);
     let dx = min_image(x[a] - x[b], length);
     let dy = y[a] - image_y(wy, y[b]);
-    let img = s.image(b, y[b], wy, walls);
-    total(&pair_force::<COHESION>(
+    let img = s.image(terms, b, y[b], wy, walls);
+    total(&pair_force(
         m,
+        terms,
         &s.get(a),
         &img,
         dx,
@@ -453,8 +466,9 @@ pub(super) fn image_force<const COHESION: bool>(
 /// [`image_force`] of every image pair of a band.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn momentum_images_body<const COHESION: bool>(
+fn momentum_images_body<S: Terms>(
     m: &FluidModel,
+    terms: &S,
     walls: &MirrorWalls,
     x: &[f64],
     y: &[f64],
@@ -471,8 +485,17 @@ fn momentum_images_body<const COHESION: bool>(
     let len = tx.len();
     let (firsts, images, ty) = (&firsts[..len], &images[..len], &mut ty[..len]);
     for k in 0..len {
-        let [fx, fy] =
-            image_force::<COHESION>(m, walls, x, y, s, firsts[k] as usize, images[k], length);
+        let [fx, fy] = image_force(
+            m,
+            terms,
+            walls,
+            x,
+            y,
+            s,
+            firsts[k] as usize,
+            images[k],
+            length,
+        );
         tx[k] = fx;
         ty[k] = fy;
     }
@@ -480,9 +503,10 @@ fn momentum_images_body<const COHESION: bool>(
 
 /// The image forces of a band into (`tx`, `ty`) (resized to their number), with `isa`.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn momentum_images<const COHESION: bool>(
+pub(super) fn momentum_images<S: Terms>(
     isa: Isa,
     m: &FluidModel,
+    terms: &S,
     walls: &MirrorWalls,
     x: &[f64],
     y: &[f64],
@@ -495,11 +519,12 @@ pub(super) fn momentum_images<const COHESION: bool>(
     assert_eq!(images.0.len(), images.1.len());
     tx.resize(images.0.len(), 0.0);
     ty.resize(images.0.len(), 0.0);
-    momentum_images_isa::<COHESION>(isa, m, walls, x, y, s, images, length, tx, ty)
+    momentum_images_isa::<S>(isa, m, terms, walls, x, y, s, images, length, tx, ty)
 }
 
-for_isa!(fn momentum_images_isa<const COHESION: bool> = momentum_images_body(
+for_isa!(fn momentum_images_isa<S: Terms> = momentum_images_body(
     m: &FluidModel,
+    terms: &S,
     walls: &MirrorWalls,
     x: &[f64],
     y: &[f64],

@@ -15,6 +15,9 @@
 //! a table lookup, the earlier form, cost a gather of four coefficients per pair and stopped
 //! vectorisation.
 
+use super::term::{Pair, PairTerm, Side, Slot};
+use crate::boundary::mirror::MirrorWalls;
+
 /// cos t ≈ Σ C_k u^k, u = t² ∈ [0, π²/4] (the Chebyshev interpolant of degree 7 in u, in
 /// monomial form; error of cos 3t from it ≈ 2e-14).
 const COS_POLY: [f64; 8] = [
@@ -77,24 +80,21 @@ impl Cohesion {
     }
 }
 
-/// [`Cohesion::accel_coef`] in single precision (feature `f32-pairs`, the precision study).
-#[cfg(feature = "f32-pairs")]
-impl Cohesion {
+impl PairTerm for Cohesion {
+    const SLOT: Slot = Slot::Interparticle;
+
+    /// F^I_ab scaled by the pair's factor (the product of its sides').
     #[inline(always)]
-    pub fn accel_coef_f32(&self, mass_sum: f32, r: f32, inv_r: f32) -> f32 {
-        let t = r * self.half_pi_over_range as f32;
-        let u = t * t;
-        let u2 = u * u;
-        let k = COS_POLY.map(|c| c as f32);
-        let lo = (k[0] + k[1] * u) + u2 * (k[2] + k[3] * u);
-        let hi = (k[4] + k[5] * u) + u2 * (k[6] + k[7] * u);
-        let c = lo + (u2 * u2) * hi;
-        let shape = if r <= self.range as f32 {
-            c * (4.0 * c * c - 3.0)
-        } else {
-            0.0
-        };
-        self.strength as f32 * 0.5 * mass_sum * shape * inv_r
+    fn force(&self, p: &Pair, a: &Side, b: &Side) -> [f64; 2] {
+        let c = self.accel_coef(a.mass + b.mass, 1.0, p.r, p.inv_r) * (a.cohesion * b.cohesion);
+        [c * p.dx, c * p.dy]
+    }
+
+    /// An image carries the walls' factor ([`MirrorWalls::cohesion`]: 1 with
+    /// `cohesion.with_walls`, else 0).
+    #[inline(always)]
+    fn image(&self, img: &mut Side, _d: f64, walls: &MirrorWalls) {
+        img.cohesion = walls.cohesion;
     }
 }
 

@@ -1,6 +1,7 @@
 //! Weakly compressible SPH fluid: the terms of Eqs. (9), (11), (12) and (13) and the optional
-//! density diffusion (δ-SPH), each in its own module, composed in [`rates`] into the pair
-//! loops.
+//! density diffusion (δ-SPH), each in its own module. The terms of the momentum equation are
+//! [`term::PairTerm`]s — [`pressure`], [`viscosity`], [`cohesion`] — listed by the scheme of
+//! [`momentum`]; the pair loops of [`rates`] and [`batch`] are generic over it.
 
 pub mod batch;
 pub mod cohesion;
@@ -8,8 +9,11 @@ pub mod continuity;
 pub mod diffusion;
 pub mod eos;
 pub mod momentum;
+pub mod pressure;
 pub mod rates;
 pub mod shifting;
+pub mod term;
+pub mod viscosity;
 
 use crate::kernel::CubicSpline;
 pub use cohesion::Cohesion;

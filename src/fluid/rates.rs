@@ -12,8 +12,9 @@
 //! walls.
 
 use super::batch::{self, Fields};
-#[cfg_attr(feature = "f32-pairs", allow(unused_imports))]
-use super::{continuity, momentum, FluidModel};
+use super::momentum::{with_scheme, WithTerms};
+use super::term::{total, Pair, Side, Slot, Terms};
+use super::{continuity, FluidModel};
 use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::{Band, PairBands, Window, IMAGE_TOP, INDEX, SPECIAL};
@@ -25,19 +26,6 @@ use rayon::prelude::*;
 pub struct Rate {
     pub ax: f64,
     pub ay: f64,
-}
-
-/// What a particle is in a pair: a real particle or (as partner) a mirror image.
-#[derive(Clone, Copy)]
-pub(super) struct Side {
-    mass: f64,
-    inv_rho: f64,
-    p_over_rho2: f64,
-    /// Velocity in the viscous term of Eq. (12).
-    visc_vx: f64,
-    visc_vy: f64,
-    /// Factor on Eq. (13) (the pair's factor is the product of its two sides').
-    cohesion: f64,
 }
 
 /// The velocities of the viscous term: with mirror walls every particle's own velocity, with
@@ -94,22 +82,18 @@ impl<'a> SideFields<'a> {
         }
     }
 
-    /// The mirror image of fluid particle b (at height `yb` [m]) in the wall at `wall_y` [m]:
-    /// with mirror walls the viscous velocities are the particles' own, so the image's is
-    /// −v_b (no slip), less (f/ν) d² along the wall with `walls.image_velocity = "balance"`
-    /// (d = |wall_y − yb|; [`MirrorWalls::curvature`], zero for the paper's mirror).
+    /// The mirror image of fluid particle b (at height `yb` [m]) in the wall at `wall_y` [m],
+    /// by the wall rule of each of the scheme's terms ([`super::term::PairTerm::image`]).
     #[inline(always)]
-    pub(super) fn image(&self, b: usize, yb: f64, wall_y: f64, w: &MirrorWalls) -> Side {
-        Side {
-            mass: self.mass[b],
-            inv_rho: self.inv_rho[b],
-            // Hydrostatic correction for g_y: p(y') = p_b + ρ_b g_y (y' − y_b), so
-            // p'/ρ_b² = p_b/ρ_b² + 2 g_y (H_wall − y_b)/ρ_b.
-            p_over_rho2: self.p_over_rho2[b] + 2.0 * w.g_y * (wall_y - yb) * self.inv_rho[b],
-            visc_vx: -self.visc_vx[b] - w.curvature * (wall_y - yb) * (wall_y - yb),
-            visc_vy: -self.visc_vy[b],
-            cohesion: w.cohesion,
-        }
+    pub(super) fn image<S: Terms>(
+        &self,
+        terms: &S,
+        b: usize,
+        yb: f64,
+        wall_y: f64,
+        w: &MirrorWalls,
+    ) -> Side {
+        terms.image(&self.get(b), wall_y - yb, w)
     }
 
     /// Fluid particle `i` of mass `mass` and Eq. (13) factor 1 (see
@@ -162,99 +146,26 @@ pub(super) fn density_pair(
     dy: f64,
     half_dt: f64,
 ) -> (f64, f64) {
-    #[cfg(feature = "f32-pairs")]
-    {
-        let (dux, duy) = (dux as f32, duy as f32);
-        let (dx, dy, half_dt) = (dx as f32, dy as f32, half_dt as f32);
-        let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
-        let r = (hx * hx + hy * hy).max(1e-30).sqrt();
-        let f = m.kernel.dw_dr_f32(r) / r;
-        (((dux * hx + duy * hy) * f) as f64, f as f64)
-    }
-    #[cfg(not(feature = "f32-pairs"))]
-    {
-        let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
-        // The floor keeps coincident particles (dW/dr = 0 at r = 0) finite.
-        let r = (hx * hx + hy * hy).max(1e-300).sqrt();
-        let f = m.kernel.dw_dr(r) / r;
-        (continuity::density_rate(1.0, dux, duy, hx, hy, f), f)
-    }
+    let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
+    // The floor keeps coincident particles (dW/dr = 0 at r = 0) finite.
+    let r = (hx * hx + hy * hy).max(1e-300).sqrt();
+    let f = m.kernel.dw_dr(r) / r;
+    (continuity::density_rate(1.0, dux, duy, hx, hy, f), f)
 }
 
-/// The force on a due to b [N per m of depth] split by term: (pressure, viscous,
-/// interparticle); b feels the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|².
-///
-/// With the feature `f32-pairs` (the precision study of docs/performance.md) the pair's
-/// inputs — the relative position and viscous velocity (differences taken in f64) and each
-/// side's fields — are rounded to f32 and the arithmetic runs in f32; the sums stay f64.
+/// The force on a due to b [N per m of depth] by the scheme's terms, by [`Slot`]; b feels
+/// the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|² (inside the support).
 #[inline(always)]
-pub(super) fn pair_force<const COHESION: bool>(
+pub(super) fn pair_force<S: Terms>(
     m: &FluidModel,
+    terms: &S,
     a: &Side,
     b: &Side,
     dx: f64,
     dy: f64,
     r2: f64,
 ) -> [[f64; 2]; 3] {
-    #[cfg(feature = "f32-pairs")]
-    {
-        let (dxf, dyf, r2f) = (dx as f32, dy as f32, r2 as f32);
-        let r = r2f.sqrt();
-        let reg = r2f + m.eta2 as f32;
-        let inv = 1.0 / (r * reg);
-        let inv_r = reg * inv;
-        let f = m.kernel.dw_dr_f32(r) * inv_r;
-        let mm = a.mass as f32 * b.mass as f32;
-        let pc = -mm * (a.p_over_rho2 as f32 + b.p_over_rho2 as f32) * f;
-        let vc =
-            mm * (2.0 * m.mu) as f32 * f * r2f * (a.inv_rho as f32 * b.inv_rho as f32) * (r * inv);
-        let (dvx, dvy) = (
-            (a.visc_vx - b.visc_vx) as f32,
-            (a.visc_vy - b.visc_vy) as f32,
-        );
-        let mut cohesion = [0.0; 2];
-        if COHESION {
-            if let Some(c) = &m.cohesion {
-                let cc = c.accel_coef_f32(a.mass as f32 + b.mass as f32, r, inv_r)
-                    * (a.cohesion as f32 * b.cohesion as f32);
-                cohesion = [(cc * dxf) as f64, (cc * dyf) as f64];
-            }
-        }
-        [
-            [(pc * dxf) as f64, (pc * dyf) as f64],
-            [(vc * dvx) as f64, (vc * dvy) as f64],
-            cohesion,
-        ]
-    }
-    #[cfg(not(feature = "f32-pairs"))]
-    {
-        let r = r2.sqrt();
-        // One division for both 1/r and 1/(r² + 0.01h²).
-        let reg = r2 + m.eta2;
-        let inv = 1.0 / (r * reg);
-        let inv_r = reg * inv;
-        let f = m.kernel.dw_dr(r) * inv_r;
-        let mm = a.mass * b.mass;
-        // Eq. (12) times m_a: pressure and viscous terms.
-        let pc = momentum::pressure_coef(mm, a.p_over_rho2, b.p_over_rho2, f);
-        let vc = momentum::viscous_coef(mm, 2.0 * m.mu, a.inv_rho * b.inv_rho, r2, r * inv, f);
-        let pressure = [pc * dx, pc * dy];
-        let viscous = [vc * (a.visc_vx - b.visc_vx), vc * (a.visc_vy - b.visc_vy)];
-        // Eq. (13): F^I_ab.
-        let mut cohesion = [0.0; 2];
-        if COHESION {
-            if let Some(c) = &m.cohesion {
-                let cc = c.accel_coef(a.mass + b.mass, 1.0, r, inv_r) * (a.cohesion * b.cohesion);
-                cohesion = [cc * dx, cc * dy];
-            }
-        }
-        [pressure, viscous, cohesion]
-    }
-}
-
-#[inline(always)]
-pub(super) fn total(f: &[[f64; 2]; 3]) -> [f64; 2] {
-    [f[0][0] + f[1][0] + f[2][0], f[0][1] + f[1][1] + f[2][1]]
+    terms.forces(&Pair::new(&m.kernel, m.eta2, a, b, dx, dy, r2), a, b)
 }
 
 /// dρ/dt of every fluid and fiber particle by Eq. (9) into `out` [kg/(m³ s)] (wall particles
@@ -493,15 +404,17 @@ fn special_pair(kind_a: Kind, kind_b: Kind, f: &[[f64; 2]; 3], forces: &mut Forc
         let d = &mut forces.drag;
         d.x += sign * t[0];
         d.y += sign * t[1];
-        d.pressure_x += sign * f[0][0];
-        d.viscous_x += sign * f[1][0];
-        d.cohesion_x += sign * f[2][0];
+        d.pressure_x += sign * f[Slot::Pressure as usize][0];
+        d.viscous_x += sign * f[Slot::Viscous as usize][0];
+        d.cohesion_x += sign * f[Slot::Interparticle as usize][0];
     }
 }
 
 /// What the momentum pass reads, shared by its scalar and its batch form.
-struct MomentumSweep<'a> {
+struct MomentumSweep<'a, S> {
     m: &'a FluidModel,
+    /// The scheme's terms ([`super::momentum`]).
+    terms: &'a S,
     p: &'a Particles,
     sides: SideFields<'a>,
     /// 1/m per particle (the pair list's copy).
@@ -510,10 +423,10 @@ struct MomentumSweep<'a> {
     support2: f64,
 }
 
-impl MomentumSweep<'_> {
+impl<S: Terms> MomentumSweep<'_, S> {
     /// The force on a due to b ([`total`] of [`pair_force`]), zero beyond the support.
     #[inline(always)]
-    fn direct<const COHESION: bool>(&self, a: usize, b: usize) -> [f64; 2] {
+    fn direct(&self, a: usize, b: usize) -> [f64; 2] {
         let (x, y) = (&self.p.x, &self.p.y);
         let dx = min_image(x[a] - x[b], self.length);
         let dy = y[a] - y[b];
@@ -522,17 +435,18 @@ impl MomentumSweep<'_> {
             return [0.0; 2];
         }
         let (sa, sb) = (self.sides.get(a), self.sides.get(b));
-        total(&pair_force::<COHESION>(self.m, &sa, &sb, dx, dy, r2))
+        total(&pair_force(self.m, self.terms, &sa, &sb, dx, dy, r2))
     }
 
     /// The force on a due to the mirror image `e` (an image-list entry) of a fluid particle.
     #[inline(always)]
-    fn direct_image<const COHESION: bool>(&self, a: usize, e: u32) -> [f64; 2] {
+    fn direct_image(&self, a: usize, e: u32) -> [f64; 2] {
         let Some(walls) = &self.m.mirror else {
             return [0.0; 2];
         };
-        batch::image_force::<COHESION>(
+        batch::image_force(
             self.m,
+            self.terms,
             walls,
             &self.p.x,
             &self.p.y,
@@ -549,15 +463,15 @@ impl MomentumSweep<'_> {
     /// a fixed order, adds the diagnostics of the special pairs, and returns those. A special
     /// pair's force is computed here with its diagnostics; `pair` is not asked for it.
     #[inline(always)]
-    fn band<const COHESION: bool>(
+    fn band(
         &self,
         band: &Band,
         w: &mut Window<Rate>,
         pair: impl Fn(usize, usize, usize) -> [f64; 2],
         image: impl Fn(usize, usize, u32) -> [f64; 2],
     ) -> Forces {
-        let (m, p, sides, length, support2) =
-            (self.m, self.p, self.sides, self.length, self.support2);
+        let (m, terms, p, sides) = (self.m, self.terms, self.p, self.sides);
+        let (length, support2) = (self.length, self.support2);
         let (x, y, kind, inv_mass) = (&p.x, &p.y, &p.kind, self.inv_mass);
         let mut forces = Forces::default();
         let partners = band.pairs().1;
@@ -574,7 +488,7 @@ impl MomentumSweep<'_> {
                     let dy = ya - y[b];
                     let r2 = dx * dx + dy * dy;
                     if r2 < support2 {
-                        let parts = pair_force::<COHESION>(m, &sa, &sides.get(b), dx, dy, r2);
+                        let parts = pair_force(m, terms, &sa, &sides.get(b), dx, dy, r2);
                         special_pair(kind[a], kind[b], &parts, &mut forces);
                         total(&parts)
                     } else {
@@ -617,7 +531,8 @@ impl MomentumSweep<'_> {
 /// Evaluates the acceleration of every fluid and fiber particle into `out` (walls get zero)
 /// by Eqs. (12) and (13), adding the body force `g` [m/s²]; `length` is the period in x [m].
 /// Returns the fluid force on the fibers (by term) and on the walls at these positions;
-/// `scratch` holds one slot per band.
+/// `scratch` holds one slot per band. The terms are the scheme of `m`
+/// ([`super::momentum::with_scheme`]).
 pub fn compute_rates(
     m: &FluidModel,
     pairs: &PairBands,
@@ -627,77 +542,109 @@ pub fn compute_rates(
     out: &mut Vec<Rate>,
     scratch: &mut Vec<Forces>,
 ) -> Forces {
-    fn sweep<const COHESION: bool>(
-        m: &FluidModel,
-        pairs: &PairBands,
-        p: &Particles,
+    struct Job<'a> {
+        m: &'a FluidModel,
+        pairs: &'a PairBands,
+        p: &'a Particles,
         length: f64,
         g: (f64, f64),
-        out: &mut [Rate],
-        scratch: &mut [Forces],
-    ) {
-        let kind = &p.kind;
-        let vv = viscous_velocities(m, p);
-        let sides = SideFields::new(p, vv);
-        let isa = m.isa;
-        let support2 = m.kernel.support().powi(2);
-        // The sums start from the body force (zero for walls).
-        let start = |i: usize, r: &mut Rate| {
-            *r = if kind[i] == Kind::Wall {
-                Rate::default()
-            } else {
-                Rate { ax: g.0, ay: g.1 }
-            };
-        };
-        let ctx = MomentumSweep {
-            m,
-            p,
-            sides,
-            inv_mass: &pairs.inv_mass,
-            length,
-            support2,
-        };
-        pairs.sweep_from(out, scratch, start, |band: &Band, w: &mut Window<Rate>| {
-            if isa.batch_momentum() {
-                BUFFER.with_borrow_mut(|buf| {
-                    let Buffers { tx, ty, ix, iy, .. } = buf;
-                    let (x, y) = (&p.x, &p.y);
-                    batch::momentum::<COHESION>(isa, m, x, y, sides, band.pairs(), length, tx, ty);
-                    if let Some(walls) = &m.mirror {
-                        let images = band.image_pairs();
-                        batch::momentum_images::<COHESION>(
-                            isa, m, walls, x, y, sides, images, length, ix, iy,
-                        );
-                    }
-                    // Cut to the pair count, so that the partner index's bounds check
-                    // covers the buffer's too.
-                    let n = band.pairs().1.len();
-                    let (tx, ty) = (&tx[..n], &ty[..n]);
-                    ctx.band::<COHESION>(
-                        band,
-                        w,
-                        |k, _, _| [tx[k], ty[k]],
-                        |k, _, _| [ix[k], iy[k]],
-                    )
-                })
-            } else {
-                ctx.band::<COHESION>(
-                    band,
-                    w,
-                    |_, a, b| ctx.direct::<COHESION>(a, b),
-                    |_, a, e| ctx.direct_image::<COHESION>(a, e),
-                )
-            }
-        });
+        out: &'a mut Vec<Rate>,
+        scratch: &'a mut Vec<Forces>,
     }
+    impl WithTerms for Job<'_> {
+        type Output = Forces;
+        fn run<S: Terms>(self, terms: &S) -> Forces {
+            let Job {
+                m,
+                pairs,
+                p,
+                length,
+                g,
+                out,
+                scratch,
+            } = self;
+            compute_rates_with(m, terms, pairs, p, length, g, out, scratch)
+        }
+    }
+    let job = Job {
+        m,
+        pairs,
+        p,
+        length,
+        g,
+        out,
+        scratch,
+    };
+    with_scheme(m, job)
+}
+
+/// [`compute_rates`] with the terms `terms` in place of the scheme of `m` (whose kernel,
+/// regularisation, walls and instruction set it uses): how a term is tried before it has a
+/// case key, and how the tests compose schemes.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_rates_with<S: Terms>(
+    m: &FluidModel,
+    terms: &S,
+    pairs: &PairBands,
+    p: &Particles,
+    length: f64,
+    g: (f64, f64),
+    out: &mut Vec<Rate>,
+    scratch: &mut Vec<Forces>,
+) -> Forces {
     out.resize(p.len(), Rate::default());
     scratch.clear();
     scratch.resize(pairs.len(), Forces::default());
-    if m.cohesion.is_some() {
-        sweep::<true>(m, pairs, p, length, g, out, scratch);
-    } else {
-        sweep::<false>(m, pairs, p, length, g, out, scratch);
-    }
+    let kind = &p.kind;
+    let vv = viscous_velocities(m, p);
+    let sides = SideFields::new(p, vv);
+    let isa = m.isa;
+    let support2 = m.kernel.support().powi(2);
+    // The sums start from the body force (zero for walls).
+    let start = |i: usize, r: &mut Rate| {
+        *r = if kind[i] == Kind::Wall {
+            Rate::default()
+        } else {
+            Rate { ax: g.0, ay: g.1 }
+        };
+    };
+    let ctx = MomentumSweep {
+        m,
+        terms,
+        p,
+        sides,
+        inv_mass: &pairs.inv_mass,
+        length,
+        support2,
+    };
+    pairs.sweep_from(out, scratch, start, |band: &Band, w: &mut Window<Rate>| {
+        if isa.batch_momentum() {
+            BUFFER.with_borrow_mut(|buf| {
+                let Buffers { tx, ty, ix, iy, .. } = buf;
+                let (x, y) = (&p.x, &p.y);
+                let pl = band.pairs();
+                batch::momentum(isa, m, terms, x, y, sides, pl, length, tx, ty);
+                if let Some(walls) = &m.mirror {
+                    let images = band.image_pairs();
+                    batch::momentum_images(
+                        isa, m, terms, walls, x, y, sides, images, length, ix, iy,
+                    );
+                }
+                // Cut to the pair count, so that the partner index's bounds check
+                // covers the buffer's too.
+                let n = band.pairs().1.len();
+                let (tx, ty) = (&tx[..n], &ty[..n]);
+                ctx.band(band, w, |k, _, _| [tx[k], ty[k]], |k, _, _| [ix[k], iy[k]])
+            })
+        } else {
+            ctx.band(
+                band,
+                w,
+                |_, a, b| ctx.direct(a, b),
+                |_, a, e| ctx.direct_image(a, e),
+            )
+        }
+    });
     // Wall particles (fixed) gathered their pair reactions: they have no acceleration.
     if m.mirror.is_none() {
         out.par_iter_mut()
