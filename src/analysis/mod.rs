@@ -80,7 +80,7 @@ pub enum AnalysisError {
     #[error("{0}")]
     Write(String),
     /// A run directory's `case.toml` that does not load (the error names the file).
-    #[error("{0}")]
+    #[error(transparent)]
     Case(#[from] crate::case::CaseError),
 }
 

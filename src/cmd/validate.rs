@@ -4,8 +4,8 @@
 
 use super::progress::Reporter;
 use super::{interrupt_flag, load, run_study, set_threads};
-use crate::ValidateCase;
 use anyhow::{bail, Result};
+use clap::Subcommand;
 use fibersph::case;
 use fibersph::pool::on_pool;
 use fibersph::run::Progress;
@@ -13,6 +13,150 @@ use fibersph::{study, validate};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+
+#[derive(Subcommand)]
+pub enum ValidateCase {
+    /// Transient Poiseuille flow (Morris et al. 1997) against the series solution.
+    Poiseuille {
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Allowed L2 error of the binned profile at every time, as a fraction of the steady
+        /// centreline velocity [default: per time, 0.001 / 0.001 / 0.0025 / 0.005 / 0.008:
+        /// about three times what the built-in case reaches, so a 3 % viscosity error fails]
+        #[arg(long)]
+        tolerance: Option<f64>,
+    },
+    /// The paper's channel without a fiber, started from rest by the Eq. (2) ramp, against
+    /// the exact laminar start-up solution: the wall force every 0.05 s, the velocity profile,
+    /// u_max/u_mean and the transverse agitation near the walls and in the core; a table and
+    /// `channel.json` in the run directory. Exit 1 outside the tolerances. At dx = 1 mm
+    /// (the default) about 15–20 minutes on 2 cores; `--set domain.dx=2e-3` about 2 minutes.
+    Channel {
+        /// Overrides, after the validation's own (time.t_end=1.5, output.vtk_every=0,
+        /// output.profile_bins = H/dx).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The run directory (a finished run of the same case is kept, an interrupted one
+        /// resumed).
+        #[arg(long, default_value = "runs/validate-channel")]
+        out: PathBuf,
+        /// Compare an existing run directory (a channel case without a fiber) instead of
+        /// running.
+        #[arg(long, conflicts_with_all = ["set", "out"])]
+        from: Option<PathBuf>,
+        /// Allowed relative error of the wall force [-].
+        #[arg(long, default_value_t = 0.05)]
+        tolerance: f64,
+        /// The wall force is held to the tolerance from this time on [s] (default 0.3 s at
+        /// dx <= 1 mm, 0.5 s at coarser dx).
+        #[arg(long)]
+        check_from: Option<f64>,
+        /// Allowed RMS error of the profile over the bulk speed [-] (at t = 0.5 and 1.0 s).
+        #[arg(long, default_value_t = 0.03)]
+        profile_tolerance: f64,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// A rigid plate across the channel (the 3.3 cm fiber of the paper held rigid, the porous
+    /// layer off) in the first milliseconds of the start-up, against its potential-flow added
+    /// mass: the mean drag over 2–10 ms (two acoustic periods of the channel) against
+    /// ρ J dU/dt, J = −(2H²/π) ln cos(πL/2H); a table and `added_mass.json` in the run
+    /// directory. Exit 1 outside the tolerance. About 3 minutes at dx = 1 mm on 2 cores.
+    AddedMass {
+        /// Overrides, after the validation's own (fiber.0.constraint=rigid,
+        /// porous.enabled=false, time.t_end=0.012, output.sample_every=2e-4,
+        /// output.vtk_every=0).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The built-in case (or TOML file) the plate is taken from.
+        #[arg(long, default_value = "paper-flex-3.3")]
+        case: String,
+        /// The run directory (a finished run of the same case is kept).
+        #[arg(long, default_value = "runs/validate-added-mass")]
+        out: PathBuf,
+        /// Compare an existing run directory instead of running.
+        #[arg(long, conflicts_with_all = ["set", "out", "case"])]
+        from: Option<PathBuf>,
+        /// Allowed relative error of the drag [-] (a particle spacing more or less of plate
+        /// changes J by 6 % at dx = 1 mm).
+        #[arg(long, default_value_t = 0.1)]
+        tolerance: f64,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// dt = "auto" against a smaller acoustic number and the paper's fixed dt on a coupled
+    /// case (by default the 3.3 cm fiber, dx = 2 mm, 0.2 m channel, to t = 0.5 s), beside the
+    /// run-to-run scatter (the fiber moved by 1e-9 m). About 8 minutes on 2 cores.
+    Timestep {
+        /// The case (name or TOML file).
+        #[arg(long, default_value = "paper-flex-3.3")]
+        case: String,
+        /// Overrides, after the study's own (domain.dx=2e-3, domain.length=0.2,
+        /// time.t_end=0.5, output.vtk_every=0).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The fixed time step compared [s] (the paper's).
+        #[arg(long, default_value_t = 1e-6)]
+        dt: f64,
+        /// Where the runs go (finished runs of the same case are kept and reused).
+        #[arg(long, default_value = "runs/validate-timestep")]
+        out: PathBuf,
+        /// Window of the drag means [s].
+        #[arg(long, default_value_t = 0.1)]
+        window: f64,
+        /// Allowed relative difference of u_mean and of the mean drag [-] (the coupling
+        /// issue's 1 %).
+        #[arg(long, default_value_t = 0.01)]
+        tolerance: f64,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// One case at several particle spacings (by default the 3.3 cm fiber at dx = 2, 10/7 and
+    /// 1 mm to t = 1.5 s; the channel takes dx = 10/k mm): u_mean at the paper's caption times,
+    /// the fiber drag and wall force at u_mean = 0.5 / 1.0 / 1.5 m/s, the U-shape exponent,
+    /// with the observed order of convergence and the Richardson-extrapolated value beside the
+    /// paper's; `resolution.md` and `resolution.json` in the output directory. Hours at
+    /// dx = 1 mm: finished runs are kept and interrupted ones resumed.
+    Resolution {
+        /// The case (name or TOML file).
+        #[arg(long, default_value = "paper-flex-3.3")]
+        case: String,
+        /// The particle spacings [m], comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [2e-3, 1e-2 / 7.0, 1e-3])]
+        dx: Vec<f64>,
+        /// End time of every run [s].
+        #[arg(long, default_value_t = 1.5)]
+        t_end: f64,
+        /// Overrides, after the study's own (domain.dx, time.t_end, output.vtk_every=0).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Where the runs go, one directory per spacing (dx-<µm>um).
+        #[arg(long, default_value = "runs/validate-resolution")]
+        out: PathBuf,
+        /// Compare these run directories of one case (comma-separated; any spacings, each
+        /// run at least to the caption times it is to give) instead of running; the report
+        /// goes to --out.
+        #[arg(long, value_delimiter = ',', conflicts_with_all = ["dx", "t_end", "set"])]
+        from: Vec<PathBuf>,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Finished (or stopped) runs against a reference run, as the time-step study compares
+    /// them: u_mean at every multiple of the window, the drag averaged over the window before
+    /// it, and the distance of the first fiber end over the fiber length.
+    Compare {
+        /// The reference run directory (its case.toml gives the fiber length).
+        reference: PathBuf,
+        /// The run directories compared with it.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// Window of the drag means and spacing of the marks [s].
+        #[arg(long, default_value_t = 0.1)]
+        window: f64,
+    },
+}
 
 pub fn validate(which: ValidateCase) -> Result<i32> {
     match which {
@@ -65,6 +209,9 @@ pub fn validate(which: ValidateCase) -> Result<i32> {
             tolerance,
             threads,
         } => cmd_validate_timestep(&case, set, dt, &out, window, tolerance, threads),
+        ValidateCase::Resolution { from, out, .. } if !from.is_empty() => {
+            cmd_validate_resolution_from(&from, &out)
+        }
         ValidateCase::Resolution {
             case,
             dx,
@@ -72,6 +219,7 @@ pub fn validate(which: ValidateCase) -> Result<i32> {
             set,
             out,
             threads,
+            ..
         } => cmd_validate_resolution(&case, &dx, t_end, set, &out, threads),
         ValidateCase::Compare {
             reference,
@@ -304,6 +452,25 @@ fn cmd_validate_timestep(
     );
     print!("{}", st.text());
     write_report(&out.join("timestep.json"), &st, st.within_tolerance)
+}
+
+/// `fibersph validate resolution --from`: the study of existing runs of one case (no runs).
+fn cmd_validate_resolution_from(dirs: &[PathBuf], out: &Path) -> Result<i32> {
+    let st = validate::resolution::study_of_runs(dirs)?;
+    let t_end = st
+        .runs
+        .iter()
+        .map(|r| r.t_last)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "resolution study of the runs of {} (the shortest to t = {t_end:.3} s)\n\n{}",
+        st.case,
+        st.markdown()
+    );
+    std::fs::create_dir_all(out)?;
+    let [md, json] = st.write(out, &st.case, t_end)?;
+    println!("wrote {} and {}", md.display(), json.display());
+    Ok(0)
 }
 
 /// `fibersph validate resolution`: the case at each spacing, then the study

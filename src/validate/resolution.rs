@@ -282,6 +282,34 @@ pub fn study(name: &str, dirs: &[PathBuf]) -> Result<Study, AnalysisError> {
     })
 }
 
+/// [`study`] of existing run directories: runs of one case that differ only in `domain.dx`,
+/// `time.t_end` and the `output` keys (a run of the study itself, or a longer run at one of the
+/// spacings, such as the paper's study's). An error names a directory whose case differs
+/// otherwise.
+pub fn study_of_runs(dirs: &[PathBuf]) -> Result<Study, AnalysisError> {
+    let Some(first) = dirs.first() else {
+        return Err(AnalysisError::Write("no run directories given".into()));
+    };
+    let reference = crate::analysis::run_case_of(first)?;
+    for d in &dirs[1..] {
+        let mut c = crate::analysis::run_case_of(d)?;
+        c.domain.dx = reference.domain.dx;
+        c.time.t_end = reference.time.t_end;
+        c.output = reference.output.clone();
+        if c != reference {
+            return Err(AnalysisError::Read(
+                d.clone(),
+                format!(
+                    "its case.toml differs from that of {} in more than domain.dx, \
+                     time.t_end and output.*: not one case at several spacings",
+                    first.display()
+                ),
+            ));
+        }
+    }
+    study(&reference.name, dirs)
+}
+
 impl Study {
     /// Writes `resolution.md` (the table with a heading that names `spec` and `t_end` [s])
     /// and `resolution.json` into `out`; gives their paths.
@@ -414,5 +442,39 @@ mod tests {
         let u = [0.0, 1.0, 3.0];
         assert_eq!(crossing(&t, &u, 2.0), Some(1.5));
         assert_eq!(crossing(&t, &u, 4.0), None);
+    }
+
+    /// Runs of another case, or of the same case with another setting than the spacing, the
+    /// end time and the outputs, are refused by name before anything is read.
+    #[test]
+    fn a_study_of_runs_takes_one_case_at_several_spacings() {
+        let base = std::env::temp_dir().join(format!("fibersph-res-{}", std::process::id()));
+        let write = |name: &str, set: &[&str]| {
+            let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+            let case = crate::case::load("demo", &set).unwrap().case;
+            let d = base.join(name);
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::write(d.join("case.toml"), case.to_toml()).unwrap();
+            d
+        };
+        let coarse = write("coarse", &[]);
+        let fine = write(
+            "fine",
+            &["domain.dx=1e-3", "time.t_end=4", "output.vtk_every=0.05"],
+        );
+        let other = write("other", &["domain.dx=1e-3", "fiber.0.ea=100"]);
+        let err = study_of_runs(&[coarse.clone(), other.clone()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("other") && err.contains("not one case"),
+            "{err}"
+        );
+        // The same case at another spacing gets past the check (and fails on the missing
+        // series.csv, not on the case).
+        let err = study_of_runs(&[coarse, fine]).unwrap_err().to_string();
+        assert!(err.contains("series.csv"), "{err}");
+        assert!(study_of_runs(&[]).is_err());
+        let _ = std::fs::remove_dir_all(&base);
     }
 }
