@@ -346,6 +346,43 @@ fn validate_resolution_small() {
         err.contains("domain.length") && err.contains("whole number"),
         "{err}"
     );
+    // The same study from the run directories (`--from`, finest first: the order given does
+    // not matter) gives the same metrics, and a run of another case is refused by name.
+    let runs: Vec<String> = ["4800", "6000", "8000"]
+        .iter()
+        .map(|u| dir.join(format!("dx-{u}um")).to_string_lossy().into_owned())
+        .collect();
+    let from = dir.join("from");
+    let out = bin()
+        .args(["validate", "resolution", "--out", from.to_str().unwrap()])
+        .args(["--from", &runs.join(",")])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(from.join("resolution.json")).unwrap())
+            .unwrap();
+    assert_eq!(json2["metrics"], json["metrics"]);
+    let other = dir.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    let case = fibersph::case::load("demo", &[] as &[String]).unwrap().case;
+    std::fs::write(other.join("case.toml"), case.to_toml()).unwrap();
+    let out = bin()
+        .args(["validate", "resolution", "--out", from.to_str().unwrap()])
+        .args(["--from", &format!("{},{}", runs[0], other.display())])
+        .output()
+        .unwrap();
+    assert_ne!(out.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("other") && err.contains("not one case"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

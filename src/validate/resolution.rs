@@ -108,6 +108,8 @@ pub struct RunNumbers {
     pub wall_force: Vec<Option<f64>>,
     /// β of D = α U^β over the U-shaped mode [-] (None without one or with too few points).
     pub beta_ushape: Option<f64>,
+    /// β of D/L_y = α U^β over the same range [-]: the quantity of the paper's Figs. 10–11.
+    pub beta_ushape_per_length: Option<f64>,
 }
 
 /// The first time column `u` reaches `level`, linear between the rows around it.
@@ -148,7 +150,9 @@ pub fn numbers(dir: &Path, times: &[f64]) -> Result<RunNumbers, AnalysisError> {
             .map(|tc| window_mean(t, col, tc + 0.5 * WINDOW, WINDOW))
     };
     let report = analysis::analyze(dir, &analysis::Options::default())?;
-    let beta_ushape = report.ushape_fit(u).and_then(|f| f.drag).map(|f| f.beta);
+    let fit = report.ushape_fit(u);
+    let beta_ushape = fit.as_ref().and_then(|f| f.drag.as_ref()).map(|f| f.beta);
+    let beta_ushape_per_length = fit.and_then(|f| f.per_length).map(|f| f.beta);
     Ok(RunNumbers {
         dir: dir.to_path_buf(),
         dx: case.domain.dx,
@@ -158,6 +162,7 @@ pub fn numbers(dir: &Path, times: &[f64]) -> Result<RunNumbers, AnalysisError> {
         wall_force: t_at.iter().map(|&tc| mean_about(wall, tc)).collect(),
         t_at,
         beta_ushape,
+        beta_ushape_per_length,
     })
 }
 
@@ -268,13 +273,18 @@ pub fn study(name: &str, dirs: &[PathBuf]) -> Result<Study, AnalysisError> {
             values,
         );
     }
-    let values = runs.iter().map(|r| r.beta_ushape).collect();
+    // The paper reads 4/3 from the drag per unit profile length (Figs. 10–11); Alben et
+    // al.'s 4/3 is of the drag itself.
+    let flexible = name.starts_with("paper-flex");
+    let values = runs.iter().map(|r| r.beta_ushape_per_length).collect();
     push(
-        "β in the U-shaped mode".into(),
+        "β of D/L_y in the U-shaped mode".into(),
         "-",
-        name.starts_with("paper-flex").then_some(4.0 / 3.0),
+        flexible.then_some(4.0 / 3.0),
         values,
     );
+    let values = runs.iter().map(|r| r.beta_ushape).collect();
+    push("β of D in the U-shaped mode".into(), "-", None, values);
     Ok(Study {
         case: name.to_string(),
         runs,
