@@ -457,11 +457,13 @@ fn cmd_validate_timestep(
 /// `fibersph validate resolution --from`: the study of existing runs of one case (no runs).
 fn cmd_validate_resolution_from(dirs: &[PathBuf], out: &Path) -> Result<i32> {
     let st = validate::resolution::study_of_runs(dirs)?;
-    let t_end = st
+    // The shortest run's end, to the millisecond (its last row is within a sample of it).
+    let t_last = st
         .runs
         .iter()
         .map(|r| r.t_last)
         .fold(f64::INFINITY, f64::min);
+    let t_end = (t_last * 1e3).round() / 1e3;
     println!(
         "resolution study of the runs of {} (the shortest to t = {t_end:.3} s)\n\n{}",
         st.case,
