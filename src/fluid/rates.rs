@@ -542,39 +542,24 @@ pub fn compute_rates(
     out: &mut Vec<Rate>,
     scratch: &mut Vec<Forces>,
 ) -> Forces {
-    struct Job<'a> {
-        m: &'a FluidModel,
-        pairs: &'a PairBands,
-        p: &'a Particles,
-        length: f64,
-        g: (f64, f64),
-        out: &'a mut Vec<Rate>,
-        scratch: &'a mut Vec<Forces>,
-    }
+    /// The loops' arguments, waiting for the scheme's terms.
+    struct Job<'a>(
+        &'a FluidModel,
+        &'a PairBands,
+        &'a Particles,
+        f64,
+        (f64, f64),
+        &'a mut Vec<Rate>,
+        &'a mut Vec<Forces>,
+    );
     impl WithTerms for Job<'_> {
         type Output = Forces;
         fn run<S: Terms>(self, terms: &S) -> Forces {
-            let Job {
-                m,
-                pairs,
-                p,
-                length,
-                g,
-                out,
-                scratch,
-            } = self;
+            let Job(m, pairs, p, length, g, out, scratch) = self;
             compute_rates_with(m, terms, pairs, p, length, g, out, scratch)
         }
     }
-    let job = Job {
-        m,
-        pairs,
-        p,
-        length,
-        g,
-        out,
-        scratch,
-    };
+    let job = Job(m, pairs, p, length, g, out, scratch);
     with_scheme(m, job)
 }
 
