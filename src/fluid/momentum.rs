@@ -6,38 +6,42 @@
 //!
 //! Each sum is a [`PairTerm`](super::term::PairTerm) in its own module — the pressure term
 //! ([`super::pressure`]), Morris' viscous term ([`super::viscosity`]), Eq. (13)
-//! ([`super::cohesion`]) — with its rule at a mirror wall. [`with_scheme`] hands the terms of
-//! a [`FluidModel`] to the pair loops as one tuple, so that the loops are compiled once per
-//! combination of terms (the body force g is added by the loops' start value).
+//! ([`super::cohesion`]) — with its rule at a mirror wall. `with_scheme!` hands the terms of
+//! a [`FluidModel`](super::FluidModel) to the pair loops as one tuple, so that the loops are
+//! compiled once per combination of terms (the body force g is added by the loops' start
+//! value).
 
-use super::pressure::Pressure;
-use super::term::Terms;
-use super::viscosity::Viscous;
-use super::FluidModel;
-
-/// What runs with a scheme's terms: the pair loops of [`super::rates`].
-pub trait WithTerms {
-    type Output;
-    fn run<S: Terms>(self, terms: &S) -> Self::Output;
+/// Evaluates `$body` with `$terms` bound to the terms of the model `$m` (a [`FluidModel`]):
+/// the pressure and viscous terms of Eq. (12), and Eq. (13) where the case has it, in that
+/// order (the order of their sums). `$body` is compiled once for each combination.
+///
+/// [`FluidModel`]: super::FluidModel
+macro_rules! with_scheme {
+    ($m:expr, |$terms:ident| $body:expr) => {{
+        let m: &$crate::fluid::FluidModel = $m;
+        let viscous = $crate::fluid::viscosity::Viscous::new(m.mu);
+        match &m.cohesion {
+            Some(c) => {
+                let $terms = &($crate::fluid::pressure::Pressure, viscous, c.clone());
+                $body
+            }
+            None => {
+                let $terms = &($crate::fluid::pressure::Pressure, viscous);
+                $body
+            }
+        }
+    }};
 }
-
-/// Calls `job` with the terms of `m`: the pressure and viscous terms of Eq. (12), and
-/// Eq. (13) where the case has it, in that order (the order of their sums).
-#[inline(always)]
-pub fn with_scheme<J: WithTerms>(m: &FluidModel, job: J) -> J::Output {
-    let viscous = Viscous::new(m.mu);
-    match &m.cohesion {
-        Some(c) => job.run(&(Pressure, viscous, c.clone())),
-        None => job.run(&(Pressure, viscous)),
-    }
-}
+pub(crate) use with_scheme;
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crate::boundary::mirror::{image_y, MirrorWalls};
+    use crate::fluid::pressure::Pressure;
     use crate::fluid::rates::{self, Rate};
-    use crate::fluid::term::{Pair, PairTerm, Side, Slot};
+    use crate::fluid::term::{Pair, PairTerm, Side, Slot, Terms};
+    use crate::fluid::viscosity::Viscous;
+    use crate::fluid::FluidModel;
     use crate::neighbors::pairs::PairBands;
     use crate::neighbors::{min_image, CellGrid};
     use crate::particles::{Kind, Particles, PermuteScratch};

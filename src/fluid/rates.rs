@@ -12,8 +12,8 @@
 //! walls.
 
 use super::batch::{self, Fields};
-use super::momentum::{with_scheme, WithTerms};
-use super::term::{total, Pair, Side, Slot, Terms};
+use super::momentum::with_scheme;
+use super::term::{total, Pair, Side, Slot, Terms, SLOTS};
 use super::{continuity, FluidModel};
 use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::neighbors::min_image;
@@ -164,7 +164,7 @@ pub(super) fn pair_force<S: Terms>(
     dx: f64,
     dy: f64,
     r2: f64,
-) -> [[f64; 2]; 3] {
+) -> [[f64; 2]; SLOTS] {
     terms.forces(&Pair::new(&m.kernel, m.eta2, a, b, dx, dy, r2), a, b)
 }
 
@@ -389,7 +389,7 @@ impl Forces {
 /// A pair with a wall or fiber particle in it: the force on a is `f` (by term); its share of
 /// the diagnostics goes to `forces`.
 #[cold]
-fn special_pair(kind_a: Kind, kind_b: Kind, f: &[[f64; 2]; 3], forces: &mut Forces) {
+fn special_pair(kind_a: Kind, kind_b: Kind, f: &[[f64; 2]; SLOTS], forces: &mut Forces) {
     let t = total(f);
     // The force on a drag or wall particle from a fluid particle: + for a, − for b.
     let sign = match (kind_a, kind_b) {
@@ -532,7 +532,7 @@ impl<S: Terms> MomentumSweep<'_, S> {
 /// by Eqs. (12) and (13), adding the body force `g` [m/s²]; `length` is the period in x [m].
 /// Returns the fluid force on the fibers (by term) and on the walls at these positions;
 /// `scratch` holds one slot per band. The terms are the scheme of `m`
-/// ([`super::momentum::with_scheme`]).
+/// (`with_scheme!` of [`super::momentum`]).
 pub fn compute_rates(
     m: &FluidModel,
     pairs: &PairBands,
@@ -542,25 +542,9 @@ pub fn compute_rates(
     out: &mut Vec<Rate>,
     scratch: &mut Vec<Forces>,
 ) -> Forces {
-    /// The loops' arguments, waiting for the scheme's terms.
-    struct Job<'a>(
-        &'a FluidModel,
-        &'a PairBands,
-        &'a Particles,
-        f64,
-        (f64, f64),
-        &'a mut Vec<Rate>,
-        &'a mut Vec<Forces>,
-    );
-    impl WithTerms for Job<'_> {
-        type Output = Forces;
-        fn run<S: Terms>(self, terms: &S) -> Forces {
-            let Job(m, pairs, p, length, g, out, scratch) = self;
-            compute_rates_with(m, terms, pairs, p, length, g, out, scratch)
-        }
-    }
-    let job = Job(m, pairs, p, length, g, out, scratch);
-    with_scheme(m, job)
+    with_scheme!(m, |terms| compute_rates_with(
+        m, terms, pairs, p, length, g, out, scratch
+    ))
 }
 
 /// [`compute_rates`] with the terms `terms` in place of the scheme of `m` (whose kernel,

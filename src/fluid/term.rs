@@ -12,7 +12,7 @@
 //! the loops are compiled once per scheme, with no dispatch per pair.
 //!
 //! Adding a term: its file under `src/fluid/` (the struct, its `PairTerm`, its unit test), its
-//! place in the scheme ([`super::momentum::with_scheme`]), its case key and constructor
+//! place in the scheme (`with_scheme!` in [`super::momentum`]), its case key and constructor
 //! (`case.rs`, `sim.rs`). A term that reads a per-particle field the [`Side`] does not carry
 //! adds it here too; one that needs its own column in the drag split adds a [`Slot`].
 
