@@ -7,7 +7,12 @@ RUN_DIR: a run of a paper case (its series.csv and case.toml). The laminar no-fi
 is the exact start-up solution of u_t = g(t) + nu u_yy between no-slip walls (a sine series,
 computed here from the case's H, rho, mu and g_x table); or, with CHANNEL_JSON, the one in the
 channel.json of a `fibersph validate channel` run (its exact wall force every 0.05 s). Prints
-the fiber drag and the wall force at u_mean = 0.5, 1.0, 1.5 m/s, and at the caption times of
+the fiber drag and the wall force at u_mean = 0.5, 1.0, 1.5 m/s (mean over +-10 rows) beside
+two laminar references: the no-fiber channel's at that time, and the Stokes layers under this
+run's own u_mean(t), tau = mu * sum_j du_j / sqrt(pi nu (t - s_j)) over the rows (Duhamel's
+integral of the impulsively started plate, both walls of length L; a few per cent below the
+exact value, as the rows' increments sit at their intervals' middles) -- the reference for a
+run whose plug is slowed by its fiber. Then, at the caption times of
 the case's figure (Fig. 13, 14 or 15 for the 3.3, 5.0 or 8.0 cm fiber, by the fiber length in
 case.toml; with the 3.3 cm case's early times 0.1 / 0.3 / 0.5 s, the only ones the paper gives)
 u_mean against the caption and the impulses to then, with the u_mean the walls took beyond the
@@ -18,13 +23,18 @@ rows = list(csv.DictReader(open(d + '/series.csv')))
 col = lambda name: [float(r[k]) if r[k] else float('nan') for r in rows for k in r if k.startswith(name + ' [')]
 t, u, dr, wf = col('t'), col('u_mean'), col('drag_x'), col('wall_force_x')
 
+def case_number(case_toml, section, key):
+    """The number `key` of `[section]` in a case.toml."""
+    import re
+    text = open(case_toml).read()
+    sec = re.search(r'^\[' + section + r'\]\s*$(.*?)(?=^\[)', text + '\n[', re.S | re.M).group(1)
+    return float(re.search(r'^' + key + r'\s*=\s*([^#\n]+)', sec, re.M).group(1))
+
 def laminar_wall_force(case_toml, t_end, every=0.01, modes=4000, substeps=10):
     """The exact wall force [N/m] of the channel started from rest (both walls, length L)."""
     import math, re
     text = open(case_toml).read()
-    def num(section, key):
-        sec = re.search(r'^\[' + section + r'\]\s*$(.*?)(?=^\[)', text + '\n[', re.S | re.M).group(1)
-        return float(re.search(r'^' + key + r'\s*=\s*([^#\n]+)', sec, re.M).group(1))
+    num = lambda section, key: case_number(case_toml, section, key)
     length, height = num('domain', 'length'), num('domain', 'height')
     rho, mu = num('fluid', 'density'), num('fluid', 'viscosity')
     sec = re.search(r'^\[body_force\]\s*$(.*?)(?=^\[)', text + '\n[', re.S | re.M).group(1)
@@ -65,12 +75,21 @@ else:
 def exact(tt):
     i = min(max(bisect.bisect_left(ts, tt), 1), len(ts) - 1)
     return ex[i-1] + (ex[i] - ex[i-1]) * (tt - ts[i-1]) / (ts[i] - ts[i-1])
+def stokes_under_run(i):
+    """The laminar wall force [N/m] at row i under this run's own u_mean(t) (see above)."""
+    import math
+    num = lambda section, key: case_number(d + '/case.toml', section, key)
+    length, mu = num('domain', 'length'), num('fluid', 'viscosity')
+    nu = mu / num('fluid', 'density')
+    mids = [(0.5 * (t[j] + t[j - 1]), u[j] - u[j - 1]) for j in range(1, i + 1)]
+    return 2.0 * length * sum(mu * du / math.sqrt(math.pi * nu * (t[i] - s)) for s, du in mids if t[i] > s)
 for target in [0.5, 1.0, 1.5]:
     i = next((k for k in range(len(u)) if u[k] >= target), None)
     if i is None: continue
     lo, hi = max(i - 10, 1), min(i + 10, len(t) - 1)   # +-10 ms means
     m = lambda c: sum(c[lo:hi]) / (hi - lo)
-    print('u_mean %.1f at t %.3f: fiber drag %.1f N/m, walls %.2f N/m (laminar no-fiber at that t: %.2f)' % (target, t[i], m(dr), m(wf), exact(t[i])))
+    st = stokes_under_run(i)
+    print('u_mean %.1f at t %.3f: fiber drag %.1f N/m, walls %.2f N/m (laminar no-fiber at that t: %.2f; laminar under this u_mean(t): %.2f, walls / it = %.2f)' % (target, t[i], m(dr), m(wf), exact(t[i]), st, m(wf) / st))
 # The captions of Figs. 13-15 (t [s], u_mean [m/s]) by fiber length [m].
 CAPTIONS = {
     0.033: [(0.1, 0.091), (0.3, 0.335), (0.5, 0.616), (1.0, 1.403), (1.3, 1.988), (1.5, 2.428)],
