@@ -43,6 +43,8 @@ struct CaseRun {
     name: String,
     case: Case,
     series: Table,
+    /// Its [`analysis::ENDS_FILE`] (a record's case), None where the ends are the series'.
+    ends: Option<Table>,
     /// Its analysis; the cases all have a fiber, so `report.drag_smoothed` is the smoothed
     /// drag of every sample.
     report: Report,
@@ -129,6 +131,7 @@ fn analysed_figures_and_table(
         let case = analysis::run_case_of(&dir)?;
         // The rows the analysis saw: a running case's series has grown since.
         let series = Table::read(&dir.join("series.csv"))?.truncated(report.samples);
+        let ends = analysis::ends_table(&dir)?;
         let run = std::fs::read_to_string(dir.join("run.json"))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok());
@@ -136,6 +139,7 @@ fn analysed_figures_and_table(
             name: name.to_string(),
             case,
             series,
+            ends,
             report,
             run,
         });
@@ -197,11 +201,12 @@ fn analysed_figures_and_table(
         "y [m]",
     );
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
-        let u = r.series.col("u_mean")?;
+        let tab = r.ends.as_ref().unwrap_or(&r.series);
+        let u = tab.col("u_mean")?;
         for (end, col) in [("end 1", "end1_y"), ("end 2", "end2_y")] {
             f7 = f7.with(Series::new(
                 format!("{} {end}", r.name),
-                zip(u, r.series.col(col)?),
+                zip(u, tab.col(col)?),
                 Style::Line,
             ));
         }
@@ -429,8 +434,9 @@ pub const RECORD_EVERY: f64 = 0.01;
 /// Writes the record of the study in `study` (its `<case>/` run directories) into `record`:
 /// the study's own figures and table first (`study/figures/`; the flow fields of Figs. 13–15
 /// need its snapshots), then per case `case.toml`, `run.json`, `summary.json`, `series.csv`
-/// thinned to [`RECORD_EVERY`] ([`crate::output::series::thin`]: the impulses kept) and
-/// `fiber.csv` at the output times nearest to the mode changes and the end; the flow-field
+/// thinned to [`RECORD_EVERY`] ([`crate::output::series::thin`]: the impulses kept),
+/// [`analysis::ENDS_FILE`] (the fiber ends at every row: the modes and the swing of the record
+/// are its run's, not those of the thinned rows) and `fiber.csv` at the output times nearest to the mode changes and the end; the flow-field
 /// PNGs of Figs. 13–15, [`RECORD_FILE`], and the figures and table of the record (from the
 /// record alone, as `fibersph paper --figures-only --out RECORD` writes them again).
 /// Returns the files of the record's figures and table.
@@ -467,6 +473,13 @@ pub fn write_record(study: &Path, record: &Path) -> Result<Vec<PathBuf>, Analysi
             crate::output::series::thin(&text, RECORD_EVERY).map_err(|e| werr(&series, &e))?;
         let path = dst.join("series.csv");
         crate::output::write_atomic(&path, thin.as_bytes()).map_err(|e| werr(&path, &e))?;
+        if r.case.fiber.is_empty() {
+            let _ = std::fs::remove_file(dst.join(analysis::ENDS_FILE));
+        } else {
+            let ends = analysis::end_columns(&text).map_err(|e| werr(&series, &e))?;
+            let path = dst.join(analysis::ENDS_FILE);
+            crate::output::write_atomic(&path, ends.as_bytes()).map_err(|e| werr(&path, &e))?;
+        }
         let mut want: Vec<f64> = r.report.modes.iter().map(|m| m.t_start).collect();
         want.push(r.report.t_last);
         if src.join("fiber.csv").is_file() {
@@ -582,8 +595,9 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             s,
             "This folder is a record of a study (`{RECORD_FILE}` says which): each case's \
              `case.toml`, `run.json`, `summary.json`, `series.csv` thinned to one row per {} ms \
-             (values at their times, forces as means over the kept intervals) and `fiber.csv` \
-             at the mode changes and the end. `fibersph paper --figures-only --out` this folder \
+             (values at their times, forces as means over the kept intervals), `ends.csv` (the \
+             fiber ends at every row of the run, from which the modes and the swing are read) \
+             and `fiber.csv` at the mode changes and the end. `fibersph paper --figures-only --out` this folder \
              writes the table and the figures again from it; the flow fields of Figs. 13–15 \
              are the study's (its snapshots are not kept).\n",
             RECORD_EVERY * 1e3

@@ -37,6 +37,23 @@ fn synthetic_run_with_lift(
     t_end: f64,
     lift: impl Fn(f64, f64) -> f64,
 ) {
+    synthetic_run_flapping(dir, name, accel, alpha, beta, t_end, lift, 1.5, 8.0);
+}
+
+/// [`synthetic_run_with_lift`] whose ends flap (±0.15 L, in phase opposition) at `flap_hz`
+/// from `flap_from` [s].
+#[allow(clippy::too_many_arguments)]
+fn synthetic_run_flapping(
+    dir: &std::path::Path,
+    name: &str,
+    accel: f64,
+    alpha: f64,
+    beta: f64,
+    t_end: f64,
+    lift: impl Fn(f64, f64) -> f64,
+    flap_from: f64,
+    flap_hz: f64,
+) {
     std::fs::create_dir_all(dir).unwrap();
     let case = fibersph::case::parse(fibersph::case::builtin(name).unwrap(), name, &[]).unwrap();
     std::fs::write(dir.join("case.toml"), case.to_toml()).unwrap();
@@ -61,8 +78,8 @@ fn synthetic_run_with_lift(
         let u = accel * t;
         let drag = alpha * u.powf(beta) * (1.0 + 0.05 * noise());
         let (dx, half) = (0.3 * l, 0.4 * l);
-        let flap = if t >= 1.5 {
-            0.15 * l * (pi2 * 8.0 * t).sin()
+        let flap = if t >= flap_from {
+            0.15 * l * (pi2 * flap_hz * t).sin()
         } else {
             0.0
         };
@@ -467,10 +484,24 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
     for (name, accel, alpha, beta, t_end) in [
         ("paper-rigid-2.0", 1.2, 200.0, 2.0, 2.0),
         ("paper-flex-3.3", 1.1, 30.0, 4.0 / 3.0, 1.2),
-        ("paper-flex-8.0", 1.6, 50.0, 4.0 / 3.0, 1.2),
     ] {
         synthetic_run(&study.join(name), name, accel, alpha, beta, t_end);
     }
+    // The 8.0 cm fiber flaps at 50 Hz from 0.6 s: its 1 ms rows see it, rows every 10 ms
+    // (one per half period, at the same phase) would not.
+    let no_lift = |_: f64, _: f64| 0.0;
+    let f8 = study.join("paper-flex-8.0");
+    synthetic_run_flapping(
+        &f8,
+        "paper-flex-8.0",
+        1.6,
+        50.0,
+        4.0 / 3.0,
+        1.2,
+        no_lift,
+        0.6,
+        50.0,
+    );
     // A fiber.csv every 1 ms (3 particles) and a run.json of a run resumed once, on the 3.3 cm case.
     let case33 = study.join("paper-flex-3.3");
     let mut fiber = String::from("t [s],fiber [-],index [-],x [m],y [m]\n");
@@ -536,6 +567,42 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
         );
     }
     assert!(table_rec.contains("record of a study"), "{table_rec}");
+    // The modes and the ends' swing are the study's: read from the ends at every row.
+    let mode_rows = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| l.contains("| mode sequence |") || l.contains("the ends' swing"))
+            .map(str::to_string)
+            .collect()
+    };
+    let (modes_study, modes_rec) = (mode_rows(&table_study), mode_rows(&table_rec));
+    assert_eq!(modes_study.len(), 4, "{table_study}");
+    assert_eq!(modes_rec, modes_study, "{table_rec}");
+    let seq8 = |t: &str| -> String {
+        t.lines()
+            .find(|l| l.starts_with("| paper-flex-8.0 | mode sequence |"))
+            .unwrap_or("")
+            .to_string()
+    };
+    assert!(
+        seq8(&table_study).contains("flapping from u ="),
+        "{table_study}"
+    );
+    let ends8 = std::fs::read_to_string(rec.join("paper-flex-8.0").join("ends.csv")).unwrap();
+    assert_eq!(
+        ends8.lines().count(),
+        1 + 1201,
+        "one row per row of the run"
+    );
+    assert_eq!(
+        ends8.lines().next().unwrap(),
+        "t [s],u_mean [m/s],end1_x [m],end1_y [m],end2_x [m],end2_y [m]"
+    );
+    let ends2 = std::fs::read_to_string(rec.join("paper-rigid-2.0").join("ends.csv")).unwrap();
+    assert_eq!(
+        ends2.lines().count(),
+        1 + 2001,
+        "the rigid fiber's ends too"
+    );
     // The resumed run: 1 h + 0.5 h over two builds.
     assert!(
         table_rec
@@ -594,6 +661,17 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
         table_rec
     );
     assert!(!rec.join("paper-flex-3.3").join("figures").exists());
+    // The control: without its ends.csv the record reads the 50 Hz flapping from its 10 ms
+    // rows, and misses it.
+    std::fs::remove_file(rec.join("paper-flex-8.0").join("ends.csv")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .args(["paper", "--figures-only", "--out"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let thinned = std::fs::read_to_string(rec.join("paper_comparison.md")).unwrap();
+    assert!(!seq8(&thinned).contains("flapping from"), "{thinned}");
     // A record needs a study, and is not the study's own folder.
     for (from, to) in [(&rec.join("nothing"), &dir.join("r2")), (&study, &study)] {
         let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))

@@ -150,6 +150,74 @@ impl Table {
     }
 }
 
+/// The fiber ends' columns of `series.csv` at the run's own row rate, beside a series thinned
+/// for a record ([`end_columns`]): the ends of a fiber that swings at 25 Hz, read every 10 ms,
+/// lose their peaks, and the modes and the swing of a record would then not be its run's.
+pub const ENDS_FILE: &str = "ends.csv";
+
+/// The columns of [`ENDS_FILE`], in its order: what the modes, the swing and Fig. 7 read.
+pub const END_COLUMNS: [&str; 6] = ["t", "u_mean", "end1_x", "end1_y", "end2_x", "end2_y"];
+
+/// [`ENDS_FILE`] of run directory `dir` if it has one (a record's case), else None: the
+/// ends are then those of `series.csv`.
+pub fn ends_table(dir: &Path) -> Result<Option<Table>, AnalysisError> {
+    let path = dir.join(ENDS_FILE);
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let tab = Table::read(&path)?;
+    for c in END_COLUMNS {
+        tab.col(c)?;
+    }
+    Ok(Some(tab))
+}
+
+/// The [`END_COLUMNS`] of a `series.csv` text (header `name [unit]`), every row, each value
+/// to 7 significant digits (0.1 µm on a 0.1 m channel, 1 µs on a 4 s run): the content of
+/// [`ENDS_FILE`]. An error names the row or the missing column.
+pub fn end_columns(series: &str) -> Result<String, String> {
+    let mut lines = series.lines();
+    let header = lines.next().ok_or("an empty series")?;
+    let cells: Vec<&str> = header.split(',').collect();
+    let names: Vec<&str> = cells
+        .iter()
+        .map(|c| c.split(" [").next().unwrap_or(c).trim())
+        .collect();
+    let idx: Vec<usize> = END_COLUMNS
+        .iter()
+        .map(|want| {
+            names
+                .iter()
+                .position(|n| n == want)
+                .ok_or_else(|| format!("no column {want} in the header {header:?}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out = String::with_capacity(series.len() / 3);
+    out.push_str(&idx.iter().map(|&k| cells[k]).collect::<Vec<_>>().join(","));
+    out.push('\n');
+    for (n, line) in lines.enumerate() {
+        let row: Vec<&str> = line.split(',').collect();
+        if row.len() != cells.len() {
+            // A row cut short by a writer still running (the last one) is left out.
+            continue;
+        }
+        for (j, &k) in idx.iter().enumerate() {
+            if j > 0 {
+                out.push(',');
+            }
+            let cell = row[k].trim();
+            if !cell.is_empty() {
+                let v: f64 = cell
+                    .parse()
+                    .map_err(|e| format!("row {}: {} {cell:?}: {e}", n + 1, END_COLUMNS[j]))?;
+                out.push_str(&format!("{v:.6e}"));
+            }
+        }
+        out.push('\n');
+    }
+    Ok(out)
+}
+
 /// The width of the velocity bins of [`Report::end_swing`] [m/s].
 pub const SWING_BIN: f64 = 0.5;
 
@@ -489,7 +557,10 @@ pub fn analyze(dir: &Path, opt: &Options) -> Result<Report, AnalysisError> {
             "drag_coefficient",
         )?;
         // Modes and end points.
-        let ends = end_samples(&series)?;
+        let ends = match ends_table(dir)? {
+            Some(tab) => end_samples(&tab)?,
+            None => end_samples(&series)?,
+        };
         let center = (fc.center[0], fc.center[1]);
         report.modes = modes::spans(&ends, fc.length, center, &opt.modes);
         report.end_swing = swing_by_velocity(&ends, fc.length, opt.modes.window);
@@ -1061,5 +1132,28 @@ mod tests {
         assert_eq!(super::row_near(&t, 0.36, 0.05), None);
         assert_eq!(super::row_near(&t, -1.0, f64::INFINITY), Some(0));
         assert_eq!(super::row_near(&[], 0.0, 1.0), None);
+    }
+
+    #[test]
+    fn end_columns_keeps_the_ends_of_every_row_and_names_what_is_missing() {
+        let series =
+            "t [s],u_mean [m/s],drag_x [N/m],end1_x [m],end1_y [m],end2_x [m],end2_y [m]\n\
+                      0.001,0.25,3.0,0.05,0.045123456789,0.05,0.054876543211\n\
+                      0.002,0.5,3.1,0.05,,0.05,0.055\n\
+                      0.003,0.75";
+        let ends = super::end_columns(series).unwrap();
+        assert_eq!(
+            ends,
+            "t [s],u_mean [m/s],end1_x [m],end1_y [m],end2_x [m],end2_y [m]\n\
+             1.000000e-3,2.500000e-1,5.000000e-2,4.512346e-2,5.000000e-2,5.487654e-2\n\
+             2.000000e-3,5.000000e-1,5.000000e-2,,5.000000e-2,5.500000e-2\n"
+        );
+        let err = super::end_columns("t [s],u_mean [m/s],end1_x [m]\n0,0,0\n").unwrap_err();
+        assert!(err.contains("no column end1_y"), "{err}");
+        let err = super::end_columns(
+            "t [s],u_mean [m/s],end1_x [m],end1_y [m],end2_x [m],end2_y [m]\n0,0,0,x,0,0\n",
+        )
+        .unwrap_err();
+        assert!(err.contains("row 1: end1_y \"x\""), "{err}");
     }
 }
