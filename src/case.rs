@@ -107,13 +107,26 @@ pub enum Constraint {
     /// Nothing held.
     Free,
     /// The paper's fixed midpoint: the centre particle for an odd count, the two central ones
-    /// for an even count (which also fixes the tangent there).
+    /// for an even count (which also fixes the tangent there). So with an odd count the fiber
+    /// can turn about its midpoint like a pin, with an even one it cannot: which of the two a
+    /// case gets depends on L/dx (docs/method.md §2.6).
     Midpoint,
+    /// The midpoint and the tangent there held, whatever the count: the three central
+    /// particles for an odd count, the two central ones for an even count (as `midpoint`).
+    /// The fiber cannot turn about its midpoint at any spacing.
+    MidpointClamped,
     /// The start is clamped: particles 0 and 1 held, the clamp point at their midpoint
     /// (position and tangent held there).
     ClampedStart,
     /// Every particle held (the paper's rigid 2.0 cm fiber).
     Rigid,
+}
+
+impl Constraint {
+    /// Whether the fiber is held at its midpoint (pinned or clamped).
+    pub fn holds_midpoint(self) -> bool {
+        matches!(self, Self::Midpoint | Self::MidpointClamped)
+    }
 }
 
 /// Where a fiber's row of particles ends (docs/method.md §2.9). Each particle carries one
@@ -170,7 +183,9 @@ pub struct FiberCase {
     /// Particle mass [kg per m of depth]; default ρ0·dx² (the fluid's: "same density").
     #[serde(default)]
     pub mass: Option<f64>,
-    /// How the fiber is held. Default "midpoint".
+    /// How the fiber is held: "midpoint" (default, the paper's: a pin at the centre particle
+    /// for an odd count, the two central particles held for an even one), "midpoint-clamped"
+    /// (the midpoint and its tangent, any count), "clamped-start", "rigid" or "free".
     #[serde(default = "d_constraint")]
     pub constraint: Constraint,
     /// Where the row of particles ends: "at-ends" (default, the paper's: a particle at each
@@ -206,6 +221,25 @@ pub struct FiberLayout {
 }
 
 impl FiberCase {
+    /// What the constraint does to a fiber of `n` particles, in words: a `midpoint` holds
+    /// a pin for an odd count and a clamp for an even one (docs/method.md §2.6).
+    pub fn holding(&self, n: usize) -> &'static str {
+        match self.constraint {
+            Constraint::Free => "nothing held",
+            Constraint::Rigid => "the whole fiber held",
+            Constraint::ClampedStart => "clamped at the start (position and tangent)",
+            Constraint::MidpointClamped => "clamped at the midpoint (position and tangent)",
+            Constraint::Midpoint if n % 2 == 1 => {
+                "a pin at the midpoint: the fiber can turn about it (odd count; \
+                 \"midpoint-clamped\" holds the tangent too)"
+            }
+            Constraint::Midpoint => {
+                "the midpoint between the two central particles, and so the tangent there \
+                 (even count)"
+            }
+        }
+    }
+
     /// Particle count: `count`, or the one that makes the spacing dx.
     pub fn particle_count(&self, dx: f64) -> usize {
         match self.count {
@@ -235,7 +269,7 @@ impl FiberCase {
             _ if self.ends == Ends::Inset => {
                 let ds = self.length / n as f64;
                 let half = 0.5 * self.length;
-                let (origin, free) = if self.constraint == Constraint::Midpoint {
+                let (origin, free) = if self.constraint.holds_midpoint() {
                     (0.0, half - 0.5 * ds)
                 } else {
                     (-half + 0.5 * ds, self.length - ds)
@@ -245,12 +279,12 @@ impl FiberCase {
             _ => {
                 let ds = self.length / (n as f64 - 1.0);
                 let half = 0.5 * self.length;
-                let free = if self.constraint == Constraint::Midpoint {
+                let free = if self.constraint.holds_midpoint() {
                     half
                 } else {
                     self.length
                 };
-                let origin = if self.constraint == Constraint::Midpoint {
+                let origin = if self.constraint.holds_midpoint() {
                     0.0
                 } else {
                     -half
@@ -274,6 +308,16 @@ impl FiberCase {
                     held[n / 2] = true;
                 }
             }
+            Constraint::MidpointClamped => {
+                if n % 2 == 1 {
+                    held[n / 2 - 1] = true;
+                    held[n / 2] = true;
+                    held[n / 2 + 1] = true;
+                } else {
+                    held[n / 2 - 1] = true;
+                    held[n / 2] = true;
+                }
+            }
         }
         // Deflection shape of a uniformly loaded cantilever, w(ξ) = A(ξ⁴ − 4ξ³ + 6ξ²)/3,
         // ξ = distance from the held point over the free length.
@@ -282,7 +326,7 @@ impl FiberCase {
                 let s = s0 + k as f64 * spacing;
                 let xi = ((s - origin_s).abs() / free_length).min(1.0);
                 let w = match self.constraint {
-                    Constraint::Midpoint => 1.0,
+                    Constraint::Midpoint | Constraint::MidpointClamped => 1.0,
                     Constraint::ClampedStart if k >= 2 => 1.0,
                     _ => 0.0,
                 } * self.initial_deflection
@@ -1619,6 +1663,12 @@ impl Case {
                 "                   expected tension {:.4e} N/m, stretch {:.3e}; dt limits tension {:.4e} s, bending {:.4e} s",
                 f.expected_tension, f.expected_stretch, f.dt_tension, f.dt_bending
             );
+            let held = if f.held.len() == f.particles {
+                "all".to_string()
+            } else {
+                format!("{:?}", f.held)
+            };
+            out!("                   held {held}: {}", f.holding);
         }
         if d.mach > 0.1 {
             out!(
@@ -1731,6 +1781,8 @@ impl Case {
                     expected_stretch: self.expected_tension(i) / ea,
                     dt_tension,
                     dt_bending,
+                    held: (0..layout.held.len()).filter(|&k| layout.held[k]).collect(),
+                    holding: self.fiber[i].holding(layout.held.len()),
                 }
             })
             .collect();
@@ -1873,6 +1925,10 @@ pub struct DerivedFiber {
     pub dt_tension: f64,
     /// 2/ω_max of the zig-zag bending mode [s].
     pub dt_bending: f64,
+    /// Indices of the held particles (chain order).
+    pub held: Vec<usize>,
+    /// How the held particles hold the fiber, in words (e.g. a pin or a clamp).
+    pub holding: &'static str,
 }
 
 #[cfg(test)]
@@ -2016,6 +2072,26 @@ mod tests {
         let l = parse(base, "v", &[]).unwrap().fiber[0].layout(1e-3);
         assert_eq!(l.positions.len(), 51);
         assert_eq!((0..51).filter(|&k| l.held[k]).collect::<Vec<_>>(), vec![25]);
+        // Clamped at the midpoint: the three central ones for 51, the two for 34.
+        for (len, n, want) in [(0.05, 51, vec![24, 25, 26]), (0.033, 34, vec![16, 17])] {
+            let c = parse(
+                base,
+                "v",
+                &[
+                    format!("fiber.0.length={len}"),
+                    "fiber.0.constraint=midpoint-clamped".into(),
+                ],
+            )
+            .unwrap();
+            let lc = c.fiber[0].layout(1e-3);
+            assert_eq!(lc.positions.len(), n);
+            assert_eq!((0..n).filter(|&k| lc.held[k]).collect::<Vec<_>>(), want);
+            assert_eq!((lc.origin, lc.free_length), {
+                let pin = parse(base, "v", &[format!("fiber.0.length={len}")]).unwrap();
+                let lp = pin.fiber[0].layout(1e-3);
+                (lp.origin, lp.free_length)
+            });
+        }
         // Symmetric initial deflection, zero at the held particle.
         let dx0 = l.positions[25].0 - 0.1;
         assert!(dx0.abs() < 1e-15);

@@ -101,6 +101,36 @@ fn check_prints_derived_quantities() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("time.cfl"));
+    // Which particles a fiber's constraint holds, and whether the fiber can turn about them:
+    // "midpoint" is a pin for an odd count (5.0 cm: 51) and a clamp for an even one (3.3 cm:
+    // 34), "midpoint-clamped" a clamp for both.
+    let held = |args: &[&str]| -> String {
+        let out = bin().arg("check").args(args).output().unwrap();
+        assert!(out.status.success(), "{args:?}");
+        let text = String::from_utf8(out.stdout).unwrap();
+        text.lines()
+            .find(|l| l.trim_start().starts_with("held "))
+            .unwrap_or_else(|| panic!("no held line: {text}"))
+            .trim()
+            .to_string()
+    };
+    let pin = held(&["paper-flex-5.0"]);
+    assert!(pin.starts_with("held [25]: a pin"), "{pin}");
+    let clamp = held(&[
+        "paper-flex-5.0",
+        "--set",
+        "fiber.0.constraint=midpoint-clamped",
+    ]);
+    assert!(
+        clamp.starts_with("held [24, 25, 26]: clamped at the midpoint"),
+        "{clamp}"
+    );
+    let even = held(&["paper-flex-3.3"]);
+    assert!(
+        even.starts_with("held [16, 17]: the midpoint between"),
+        "{even}"
+    );
+    assert_eq!(held(&["paper-rigid-2.0"]), "held all: the whole fiber held");
 }
 
 /// A short run writes every file of the contract, with the required series columns.
