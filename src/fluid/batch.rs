@@ -18,9 +18,10 @@
 //! AVX2 the compiler keeps that loop scalar, and the per-particle loop is faster). Measured
 //! choices and what did not help: docs/performance.md, "Fourth stage".
 
-use super::rates::{density_pair, pair_force, wall_y, SideFields};
+use super::density_term::{gain_of_a, DensityPair, DensitySide, DensityTerms};
+use super::rates::{pair_force, wall_y, SideFields};
 use super::term::{total, Terms};
-use super::{diffusion, FluidModel};
+use super::FluidModel;
 use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::{INDEX, SPECIAL};
@@ -158,13 +159,14 @@ fn clamp(i: u32, n: usize) -> usize {
     (i as usize).min(n - 1)
 }
 
-/// Eq. (9)'s pair factor ([`density_pair`]) of every pair (firsts[k], partners[k]) into `out`
-/// and, with `DIFFUSION`, the pair quantity q_ab of the density diffusion
-/// ([`super::diffusion::pair`]) into `q`, zero for a pair that is not fluid–fluid.
+/// The pair values of the density scheme's terms ([`DensityTerms::values`]) of every pair
+/// (firsts[k], partners[k]): the first term's into `out`, the second's (if the scheme has
+/// two) into `q`. A pair with a fiber or wall particle in it is not a fluid pair.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn density_body<const DIFFUSION: bool>(
+fn density_body<S: DensityTerms>(
     m: &FluidModel,
+    terms: &S,
     f: Fields,
     firsts: &[u32],
     partners: &[u32],
@@ -181,37 +183,29 @@ fn density_body<const DIFFUSION: bool>(
     let rho = &f.rho[..n];
     let len = out.len();
     let (firsts, partners) = (&firsts[..len], &partners[..len]);
-    let q = if DIFFUSION {
-        &mut q[..len]
-    } else {
-        &mut q[..0]
-    };
-    let coef = m.diffusion;
+    let q = if S::N > 1 { &mut q[..len] } else { &mut q[..0] };
     for k in 0..len {
         let a = clamp(firsts[k], n);
         let b = clamp(partners[k] & INDEX, n);
         let dx = min_image(x[a] - x[b], length);
         let (dux, duy, dy) = (vx[a] - vx[b], vy[a] - vy[b], y[a] - y[b]);
-        if DIFFUSION {
-            let (c, fw) = density_pair(m, dux, duy, dx, dy, half_dt);
-            out[k] = c;
-            // Between fluid particles only (a special pair has a fiber or wall particle in
-            // it): see [`super::diffusion`], "Next to a fiber".
-            let fluid_pair = (partners[k] & SPECIAL == 0) as u8 as f64;
-            q[k] = fluid_pair * diffusion::pair(coef, rho[a], rho[b], fw);
-        } else {
-            out[k] = density_pair(m, dux, duy, dx, dy, half_dt).0;
+        let p = DensityPair::new(&m.kernel, dux, duy, dx, dy, half_dt);
+        let (sa, sb) = (DensitySide { rho: rho[a] }, DensitySide { rho: rho[b] });
+        let v = terms.values(&p, &sa, &sb, partners[k] & SPECIAL == 0);
+        out[k] = v[0];
+        if S::N > 1 {
+            q[k] = v[1];
         }
     }
 }
 
-/// Eq. (9)'s pair factor of a band's pairs into `out` (resized to their number), with `isa`;
-/// with density diffusion ([`FluidModel::diffusion`] > 0) also its pair quantities into `q`
-/// (resized likewise; left empty without).
+/// The density scheme's pair values of a band's pairs into `out` and `q` (resized to their
+/// number; `q` left empty for a scheme of one term), with `isa`; see [`density_body`].
 #[allow(clippy::too_many_arguments)]
-pub(super) fn density(
+pub(super) fn density<S: DensityTerms>(
     isa: Isa,
     m: &FluidModel,
+    terms: &S,
     f: Fields,
     pairs: (&[u32], &[u32]),
     length: f64,
@@ -222,16 +216,15 @@ pub(super) fn density(
     let (firsts, partners) = pairs;
     assert_eq!(firsts.len(), partners.len());
     out.resize(firsts.len(), 0.0);
-    if m.diffusion > 0.0 {
+    if S::N > 1 {
         q.resize(firsts.len(), 0.0);
-        density_isa::<true>(isa, m, f, firsts, partners, length, half_dt, out, q)
-    } else {
-        density_isa::<false>(isa, m, f, firsts, partners, length, half_dt, out, q)
     }
+    density_isa(isa, m, terms, f, firsts, partners, length, half_dt, out, q)
 }
 
-for_isa!(fn density_isa<const DIFFUSION: bool> = density_body(
+for_isa!(fn density_isa<S: DensityTerms> = density_body(
     m: &FluidModel,
+    terms: &S,
     f: Fields,
     firsts: &[u32],
     partners: &[u32],
@@ -355,13 +348,15 @@ for_isa!(fn momentum_isa<S: Terms, const UNIFORM: bool> = momentum_body(
     ty: &mut [f64],
 ));
 
-/// Eq. (9) on a from the mirror image (entry `images[k]`) of fluid particle b that the k-th
-/// image pair's a sees: m_b times [`density_pair`] with the reflected velocity (u_x, −u_y),
-/// plus with `DIFFUSION` the density diffusion from the image (which carries b's density).
+/// dρ_a/dt from each of a band's mirror images (fluid particle b reflected in its wall) into
+/// `out`: [`gain_of_a`] of the density scheme's pair values with the image's velocity
+/// (u_x, −u_y), its fields by the terms' wall rules ([`DensityTerms::image`]) and its mass
+/// and volume its fluid particle's. An image pair counts as a fluid pair.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn density_images_body<const DIFFUSION: bool>(
+fn density_images_body<S: DensityTerms>(
     m: &FluidModel,
+    terms: &S,
     walls: &MirrorWalls,
     f: Fields,
     firsts: &[u32],
@@ -378,28 +373,26 @@ fn density_images_body<const DIFFUSION: bool>(
     let (rho, inv_rho) = (&f.rho[..n], &f.inv_rho[..n]);
     let len = out.len();
     let (firsts, images) = (&firsts[..len], &images[..len]);
-    let coef = m.diffusion;
     for k in 0..len {
         let a = clamp(firsts[k], n);
         let e = images[k];
         let b = clamp(e & INDEX, n);
         let dx = min_image(x[a] - x[b], length);
         let dy = y[a] - image_y(wall_y(e, walls), y[b]);
-        let (c, fw) = density_pair(m, vx[a] - vx[b], vy[a] + vy[b], dx, dy, half_dt);
-        out[k] = if DIFFUSION {
-            mass[b] * (c + inv_rho[b] * diffusion::pair(coef, rho[a], rho[b], fw))
-        } else {
-            mass[b] * c
-        };
+        let p = DensityPair::new(&m.kernel, vx[a] - vx[b], vy[a] + vy[b], dx, dy, half_dt);
+        let img = terms.image(&DensitySide { rho: rho[b] });
+        let v = terms.values(&p, &DensitySide { rho: rho[a] }, &img, true);
+        out[k] = gain_of_a(terms, &v, mass[b], inv_rho[b]);
     }
 }
 
-/// Eq. (9) from the mirror images of a band ([`density_images_body`]) into `out` (resized to
+/// dρ/dt from the mirror images of a band ([`density_images_body`]) into `out` (resized to
 /// their number), with `isa`.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn density_images(
+pub(super) fn density_images<S: DensityTerms>(
     isa: Isa,
     m: &FluidModel,
+    terms: &S,
     walls: &MirrorWalls,
     f: Fields,
     images: (&[u32], &[u32]),
@@ -410,15 +403,14 @@ pub(super) fn density_images(
     let (firsts, images) = images;
     assert_eq!(firsts.len(), images.len());
     out.resize(firsts.len(), 0.0);
-    if m.diffusion > 0.0 {
-        density_images_isa::<true>(isa, m, walls, f, firsts, images, length, half_dt, out)
-    } else {
-        density_images_isa::<false>(isa, m, walls, f, firsts, images, length, half_dt, out)
-    }
+    density_images_isa(
+        isa, m, terms, walls, f, firsts, images, length, half_dt, out,
+    )
 }
 
-for_isa!(fn density_images_isa<const DIFFUSION: bool> = density_images_body(
+for_isa!(fn density_images_isa<S: DensityTerms> = density_images_body(
     m: &FluidModel,
+    terms: &S,
     walls: &MirrorWalls,
     f: Fields,
     firsts: &[u32],

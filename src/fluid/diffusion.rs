@@ -27,6 +27,35 @@
 //! grid-scale noise decays in ≈ 10 µs, while the explicit step stays far below the diffusive
 //! limit ≈ 0.1 h²/(δhc) = 1e-5 s (the acoustic step is 2.5e-6 s).
 
+use super::density_term::{DensityPair, DensitySide, DensityTerm, Weight};
+
+/// δ-SPH's term: v_ab = q_ab between fluid particles ([`pair`]), zero for a pair with a fiber
+/// or wall particle in it; a gains V_b v_ab, b gains −V_a v_ab. A mirror image carries the
+/// density (and the volume) of its fluid particle: no flux through a wall.
+#[derive(Debug, Clone, Copy)]
+pub struct Diffusion {
+    /// 2δhc [m³/s] ([`coefficient`]).
+    pub coef: f64,
+}
+
+impl Diffusion {
+    /// The term with pair coefficient `coef` = 2δhc [m³/s].
+    pub fn new(coef: f64) -> Self {
+        Diffusion { coef }
+    }
+}
+
+impl DensityTerm for Diffusion {
+    const WEIGHT: Weight = Weight::Volume;
+    const ANTISYMMETRIC: bool = true;
+
+    #[inline(always)]
+    fn value(&self, p: &DensityPair, a: &DensitySide, b: &DensitySide, fluid_pair: bool) -> f64 {
+        // Between fluid particles only: see "Next to a fiber" above.
+        (fluid_pair as u8 as f64) * pair(self.coef, a.rho, b.rho, p.f)
+    }
+}
+
 /// The pair coefficient 2δhc [m³/s] of δ-SPH for δ (`delta`, dimensionless), smoothing length
 /// `h` [m] and sound speed `c` [m/s].
 pub fn coefficient(delta: f64, h: f64, c: f64) -> f64 {

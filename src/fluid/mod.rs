@@ -1,11 +1,15 @@
 //! Weakly compressible SPH fluid: the terms of Eqs. (9), (11), (12) and (13) and the optional
 //! density diffusion (δ-SPH), each in its own module. The terms of the momentum equation are
 //! [`term::PairTerm`]s — [`pressure`], [`viscosity`], [`cohesion`] — listed by the scheme of
-//! [`momentum`]; the pair loops of [`rates`] and [`batch`] are generic over it.
+//! [`momentum`]; the terms of the continuity equation are
+//! [`density_term::DensityTerm`]s — [`continuity`] (Eq. 9), [`diffusion`] (δ-SPH) — listed by
+//! the density scheme of [`continuity`]. The pair loops of [`rates`] and [`batch`] are generic
+//! over both.
 
 pub mod batch;
 pub mod cohesion;
 pub mod continuity;
+pub mod density_term;
 pub mod diffusion;
 pub mod eos;
 pub mod momentum;

@@ -35,7 +35,7 @@ macro_rules! with_scheme {
 pub(crate) use with_scheme;
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use crate::boundary::mirror::{image_y, MirrorWalls};
     use crate::fluid::pressure::Pressure;
     use crate::fluid::rates::{self, Rate};
@@ -63,13 +63,13 @@ mod tests {
         }
     }
 
-    const DX: f64 = 1e-3;
-    const NX: usize = 16;
-    const NY: usize = 10;
+    pub(crate) const DX: f64 = 1e-3;
+    pub(crate) const NX: usize = 16;
+    pub(crate) const NY: usize = 10;
 
     /// A lattice of NX × NY fluid particles between mirror walls, its densities, pressures and
     /// velocities disturbed deterministically, with its pair list.
-    fn lattice() -> (FluidModel, Particles, PairBands) {
+    pub(crate) fn lattice() -> (FluidModel, Particles, PairBands) {
         let (rho0, c, mu) = (1000.0, 20.0, 1e-3);
         let mut m = FluidModel::new(DX, rho0, c, mu, None);
         let walls = MirrorWalls {

@@ -12,9 +12,11 @@
 //! walls.
 
 use super::batch::{self, Fields};
+use super::continuity::with_density_scheme;
+use super::density_term::{gain_of_a, gain_of_b, DensityTerms};
 use super::momentum::with_scheme;
 use super::term::{total, Pair, Side, Slot, Terms, SLOTS};
-use super::{continuity, FluidModel};
+use super::FluidModel;
 use crate::boundary::mirror::{image_y, MirrorWalls};
 use crate::neighbors::min_image;
 use crate::neighbors::pairs::{Band, PairBands, Window, IMAGE_TOP, INDEX, SPECIAL};
@@ -133,26 +135,6 @@ pub(super) fn wall_y(code: u32, w: &MirrorWalls) -> f64 {
     }
 }
 
-/// Eq. (9) for one pair at mid-step positions: (u_ab · r_ab) (dW/dr)/r, with (dx, dy) =
-/// r_a − r_b at the end of the drift moved back by half a step with the pair's relative
-/// velocity (dux, duy). dρ_a/dt gains m_b times it, dρ_b/dt m_a times it. Also returns
-/// (dW/dr)/r at that distance (for the density diffusion of [`super::diffusion`]).
-#[inline(always)]
-pub(super) fn density_pair(
-    m: &FluidModel,
-    dux: f64,
-    duy: f64,
-    dx: f64,
-    dy: f64,
-    half_dt: f64,
-) -> (f64, f64) {
-    let (hx, hy) = (dx - half_dt * dux, dy - half_dt * duy);
-    // The floor keeps coincident particles (dW/dr = 0 at r = 0) finite.
-    let r = (hx * hx + hy * hy).max(1e-300).sqrt();
-    let f = m.kernel.dw_dr(r) / r;
-    (continuity::density_rate(1.0, dux, duy, hx, hy, f), f)
-}
-
 /// The force on a due to b [N per m of depth] by the scheme's terms, by [`Slot`]; b feels
 /// the opposite. (dx, dy) = r_a − r_b, r2 = |r_a − r_b|² (inside the support).
 #[inline(always)]
@@ -195,17 +177,42 @@ pub fn compute_density_rates(
         rho,
         inv_rho,
     };
-    if m.diffusion > 0.0 {
-        density_sweep::<true>(m, pairs, fields, length, half_dt, out, &mut none);
-    } else {
-        density_sweep::<false>(m, pairs, fields, length, half_dt, out, &mut none);
-    }
+    with_density_scheme!(m, |terms| density_sweep(
+        m, terms, pairs, fields, length, half_dt, out, &mut none
+    ));
 }
 
-/// The sweep of [`compute_density_rates`], with or without the density diffusion.
-#[inline(always)]
-fn density_sweep<const DIFFUSION: bool>(
+/// [`compute_density_rates`] with the density scheme `terms` in place of the model's (a
+/// scheme a case cannot name, e.g. a term under test).
+pub fn compute_density_rates_with<S: DensityTerms>(
     m: &FluidModel,
+    terms: &S,
+    pairs: &PairBands,
+    p: &Particles,
+    length: f64,
+    half_dt: f64,
+    out: &mut Vec<f64>,
+) {
+    out.resize(p.len(), 0.0);
+    let mut none = vec![(); pairs.len()];
+    let fields = Fields {
+        x: &p.x,
+        y: &p.y,
+        vx: &p.vx,
+        vy: &p.vy,
+        mass: &p.mass,
+        rho: &p.rho,
+        inv_rho: &p.inv_rho,
+    };
+    density_sweep(m, terms, pairs, fields, length, half_dt, out, &mut none);
+}
+
+/// The sweep of [`compute_density_rates`] with the density scheme's terms `terms`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn density_sweep<S: DensityTerms>(
+    m: &FluidModel,
+    terms: &S,
     pairs: &PairBands,
     fields: Fields,
     length: f64,
@@ -219,11 +226,12 @@ fn density_sweep<const DIFFUSION: bool>(
     pairs.sweep_from(out, none, zero, |band: &Band, w: &mut Window<f64>| {
         BUFFER.with_borrow_mut(|buf| {
             let (c, ci, q) = (&mut buf.c, &mut buf.ci, &mut buf.q);
-            batch::density(isa, m, fields, band.pairs(), length, half_dt, c, q);
+            batch::density(isa, m, terms, fields, band.pairs(), length, half_dt, c, q);
             if let Some(walls) = &m.mirror {
                 batch::density_images(
                     isa,
                     m,
+                    terms,
                     walls,
                     fields,
                     band.image_pairs(),
@@ -239,7 +247,7 @@ fn density_sweep<const DIFFUSION: bool>(
                 q,
                 ci,
             };
-            sums.gather::<DIFFUSION>(band, w, m.mirror.is_some())
+            sums.gather(terms, band, w, m.mirror.is_some())
         })
     });
 }
@@ -249,49 +257,41 @@ fn density_sweep<const DIFFUSION: bool>(
 struct DensitySums<'a> {
     mass: &'a [f64],
     inv_rho: &'a [f64],
-    /// Eq. (9) per pair, the density diffusion per pair, Eq. (9) per image.
+    /// The scheme's first and second term per pair, the images' gains.
     c: &'a [f64],
     q: &'a [f64],
     ci: &'a [f64],
 }
 
 impl DensitySums<'_> {
-    /// Sums the pair values into dρ/dt of both particles of every pair (Eq. 9: a gains m_b c,
-    /// b gains m_a c; with `DIFFUSION` δ-SPH: a gains V_b q, b gains −V_a q) and the images'
-    /// into a alone.
+    /// Sums the pair values into dρ/dt of both particles of every pair by the terms' weights
+    /// ([`gain_of_a`], [`gain_of_b`]: Eq. 9 a gains m_b c, b gains m_a c; δ-SPH a gains
+    /// V_b q, b gains −V_a q) and the images' gains into a alone.
     #[inline(always)]
-    fn gather<const DIFFUSION: bool>(&self, band: &Band, w: &mut Window<f64>, images: bool) {
+    fn gather<S: DensityTerms>(&self, terms: &S, band: &Band, w: &mut Window<f64>, images: bool) {
         let (mass, inv_rho, ci) = (self.mass, self.inv_rho, self.ci);
         let partners = band.pairs().1;
         // Cut to the pair count, so that the partner index's bounds check covers c's.
         let c = &self.c[..partners.len()];
-        let q = if DIFFUSION {
+        let q = if S::N > 1 {
             &self.q[..partners.len()]
         } else {
             &self.q[..0]
         };
         for a in band.start..band.end {
             let ma = mass[a];
+            let va = ma * inv_rho[a];
             let mut d = 0.0;
-            if DIFFUSION {
-                let va = ma * inv_rho[a];
-                for k in band.pair_range(a) {
-                    let e = partners[k];
-                    let b = (e & INDEX) as usize;
-                    d += mass[b] * (c[k] + inv_rho[b] * q[k]);
-                    // SAFETY: e is one of this band's partner entries.
-                    unsafe { *w.partner_unchecked(e) += ma * c[k] - va * q[k] };
-                }
-            } else {
-                for k in band.pair_range(a) {
-                    let e = partners[k];
-                    d += mass[(e & INDEX) as usize] * c[k];
-                    // SAFETY: e is one of this band's partner entries.
-                    unsafe { *w.partner_unchecked(e) += ma * c[k] };
-                }
+            for k in band.pair_range(a) {
+                let e = partners[k];
+                let b = (e & INDEX) as usize;
+                let v = if S::N > 1 { [c[k], q[k]] } else { [c[k], 0.0] };
+                d += gain_of_a(terms, &v, mass[b], inv_rho[b]);
+                // SAFETY: e is one of this band's partner entries.
+                unsafe { *w.partner_unchecked(e) += gain_of_b(terms, &v, ma, va) };
             }
             if images {
-                // Images: Eq. (9) on a only.
+                // Images: on a only.
                 for k in band.image_range(a) {
                     d += ci[k];
                 }
