@@ -167,60 +167,40 @@ pub fn gain_of_b<S: DensityTerms>(
     sum
 }
 
-impl<A: DensityTerm> DensityTerms for (A,) {
-    const N: usize = 1;
+macro_rules! density_terms_for_tuple {
+    ($n:literal; $($t:ident . $i:tt),+) => {
+        impl<$($t: DensityTerm),+> DensityTerms for ($($t,)+) {
+            const N: usize = $n;
 
-    #[inline(always)]
-    fn values(
-        &self,
-        p: &DensityPair,
-        a: &DensitySide,
-        b: &DensitySide,
-        fluid_pair: bool,
-    ) -> [f64; MAX_DENSITY_TERMS] {
-        [self.0.value(p, a, b, fluid_pair), 0.0]
-    }
+            #[inline(always)]
+            fn values(
+                &self,
+                p: &DensityPair,
+                a: &DensitySide,
+                b: &DensitySide,
+                fluid_pair: bool,
+            ) -> [f64; MAX_DENSITY_TERMS] {
+                let mut v = [0.0; MAX_DENSITY_TERMS];
+                $(v[$i] = self.$i.value(p, a, b, fluid_pair);)+
+                v
+            }
 
-    #[inline(always)]
-    fn weights(&self) -> [(Weight, bool); MAX_DENSITY_TERMS] {
-        [(A::WEIGHT, A::ANTISYMMETRIC), (Weight::Mass, false)]
-    }
+            #[inline(always)]
+            fn weights(&self) -> [(Weight, bool); MAX_DENSITY_TERMS] {
+                let mut w = [(Weight::Mass, false); MAX_DENSITY_TERMS];
+                $(w[$i] = ($t::WEIGHT, $t::ANTISYMMETRIC);)+
+                w
+            }
 
-    #[inline(always)]
-    fn image(&self, b: &DensitySide) -> DensitySide {
-        let mut img = *b;
-        self.0.image(&mut img);
-        img
-    }
+            #[inline(always)]
+            fn image(&self, b: &DensitySide) -> DensitySide {
+                let mut img = *b;
+                $(self.$i.image(&mut img);)+
+                img
+            }
+        }
+    };
 }
 
-impl<A: DensityTerm, B: DensityTerm> DensityTerms for (A, B) {
-    const N: usize = 2;
-
-    #[inline(always)]
-    fn values(
-        &self,
-        p: &DensityPair,
-        a: &DensitySide,
-        b: &DensitySide,
-        fluid_pair: bool,
-    ) -> [f64; MAX_DENSITY_TERMS] {
-        [
-            self.0.value(p, a, b, fluid_pair),
-            self.1.value(p, a, b, fluid_pair),
-        ]
-    }
-
-    #[inline(always)]
-    fn weights(&self) -> [(Weight, bool); MAX_DENSITY_TERMS] {
-        [(A::WEIGHT, A::ANTISYMMETRIC), (B::WEIGHT, B::ANTISYMMETRIC)]
-    }
-
-    #[inline(always)]
-    fn image(&self, b: &DensitySide) -> DensitySide {
-        let mut img = *b;
-        self.0.image(&mut img);
-        self.1.image(&mut img);
-        img
-    }
-}
+density_terms_for_tuple!(1; A.0);
+density_terms_for_tuple!(2; A.0, B.1);

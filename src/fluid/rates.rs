@@ -162,23 +162,8 @@ pub fn compute_density_rates(
     half_dt: f64,
     out: &mut Vec<f64>,
 ) {
-    // The sums start from zero in the sweep itself (no fill pass).
-    out.resize(p.len(), 0.0);
-    // No per-band result (a vector of a zero-sized type does not allocate).
-    let mut none = vec![(); pairs.len()];
-    let (x, y, vx, vy, mass) = (&p.x, &p.y, &p.vx, &p.vy, &p.mass);
-    let (rho, inv_rho) = (&p.rho, &p.inv_rho);
-    let fields = Fields {
-        x,
-        y,
-        vx,
-        vy,
-        mass,
-        rho,
-        inv_rho,
-    };
-    with_density_scheme!(m, |terms| density_sweep(
-        m, terms, pairs, fields, length, half_dt, out, &mut none
+    with_density_scheme!(m, |terms| compute_density_rates_with(
+        m, terms, pairs, p, length, half_dt, out
     ));
 }
 
@@ -193,7 +178,9 @@ pub fn compute_density_rates_with<S: DensityTerms>(
     half_dt: f64,
     out: &mut Vec<f64>,
 ) {
+    // The sums start from zero in the sweep itself (no fill pass).
     out.resize(p.len(), 0.0);
+    // No per-band result (a vector of a zero-sized type does not allocate).
     let mut none = vec![(); pairs.len()];
     let fields = Fields {
         x: &p.x,
