@@ -111,9 +111,11 @@ pub enum Constraint {
     /// can turn about its midpoint like a pin, with an even one it cannot: which of the two a
     /// case gets depends on L/dx (docs/method.md §2.6).
     Midpoint,
-    /// The midpoint and the tangent there held, whatever the count: the three central
-    /// particles for an odd count, the two central ones for an even count (as `midpoint`).
-    /// The fiber cannot turn about its midpoint at any spacing.
+    /// The midpoint and the tangent there held, whatever the count: for an odd count the
+    /// centre particle held and its two neighbours tied across the rest axis (they move
+    /// together normal to it, so the chord between them keeps its direction and the fiber
+    /// still bends through the centre), for an even count the two central ones held (as
+    /// `midpoint`). The fiber cannot turn about its midpoint at any spacing.
     MidpointClamped,
     /// The start is clamped: particles 0 and 1 held, the clamp point at their midpoint
     /// (position and tangent held there).
@@ -210,6 +212,12 @@ pub struct FiberLayout {
     pub positions: Vec<(f64, f64)>,
     /// Which particles the constraint holds.
     pub held: Vec<bool>,
+    /// Two particles (chain order) whose motion normal to the rest axis is tied: their normal
+    /// accelerations are replaced by their mean, so the chord between them keeps its
+    /// direction while both move freely along it and together across it (`midpoint-clamped`
+    /// with an odd count: the neighbours of the held centre, so the tangent there is held
+    /// and the fiber still bends through it).
+    pub tied: Option<[usize; 2]>,
     /// Rest spacing [m].
     pub spacing: f64,
     /// Unit vector from the first to the last particle.
@@ -228,6 +236,10 @@ impl FiberCase {
             Constraint::Free => "nothing held",
             Constraint::Rigid => "the whole fiber held",
             Constraint::ClampedStart => "clamped at the start (position and tangent)",
+            Constraint::MidpointClamped if n % 2 == 1 => {
+                "clamped at the midpoint (the centre held, its neighbours tied across the \
+                 axis: position and tangent)"
+            }
             Constraint::MidpointClamped => "clamped at the midpoint (position and tangent)",
             Constraint::Midpoint if n % 2 == 1 => {
                 "a pin at the midpoint: the fiber can turn about it (odd count; \
@@ -293,6 +305,7 @@ impl FiberCase {
             }
         };
         let mut held = vec![false; n];
+        let mut tied = None;
         match self.constraint {
             Constraint::Free => {}
             Constraint::Rigid => held.iter_mut().for_each(|h| *h = true),
@@ -310,9 +323,8 @@ impl FiberCase {
             }
             Constraint::MidpointClamped => {
                 if n % 2 == 1 {
-                    held[n / 2 - 1] = true;
                     held[n / 2] = true;
-                    held[n / 2 + 1] = true;
+                    tied = Some([n / 2 - 1, n / 2 + 1]);
                 } else {
                     held[n / 2 - 1] = true;
                     held[n / 2] = true;
@@ -341,6 +353,7 @@ impl FiberCase {
         FiberLayout {
             positions,
             held,
+            tied,
             spacing,
             axis,
             origin: [
@@ -2072,8 +2085,12 @@ mod tests {
         let l = parse(base, "v", &[]).unwrap().fiber[0].layout(1e-3);
         assert_eq!(l.positions.len(), 51);
         assert_eq!((0..51).filter(|&k| l.held[k]).collect::<Vec<_>>(), vec![25]);
-        // Clamped at the midpoint: the three central ones for 51, the two for 34.
-        for (len, n, want) in [(0.05, 51, vec![24, 25, 26]), (0.033, 34, vec![16, 17])] {
+        // Clamped at the midpoint: the centre held and its neighbours tied for 51, the two
+        // central ones held for 34.
+        for (len, n, want, tied) in [
+            (0.05, 51, vec![25], Some([24, 26])),
+            (0.033, 34, vec![16, 17], None),
+        ] {
             let c = parse(
                 base,
                 "v",
@@ -2086,6 +2103,7 @@ mod tests {
             let lc = c.fiber[0].layout(1e-3);
             assert_eq!(lc.positions.len(), n);
             assert_eq!((0..n).filter(|&k| lc.held[k]).collect::<Vec<_>>(), want);
+            assert_eq!(lc.tied, tied);
             assert_eq!((lc.origin, lc.free_length), {
                 let pin = parse(base, "v", &[format!("fiber.0.length={len}")]).unwrap();
                 let lp = pin.fiber[0].layout(1e-3);

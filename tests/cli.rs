@@ -122,7 +122,9 @@ fn check_prints_derived_quantities() {
         "fiber.0.constraint=midpoint-clamped",
     ]);
     assert!(
-        clamp.starts_with("held [24, 25, 26]: clamped at the midpoint"),
+        clamp.starts_with(
+            "held [25]: clamped at the midpoint (the centre held, its neighbours tied"
+        ),
         "{clamp}"
     );
     let even = held(&["paper-flex-3.3"]);

@@ -297,3 +297,101 @@ fn point_load_on_a_chosen_particle() {
     );
     assert!(s["tip_deflection_over_length"].as_f64().unwrap().abs() < 1e-12);
 }
+
+/// The last row of every particle of fiber 0 in `fiber.csv` of `dir`: (x, y) by chain index.
+fn last_shape(dir: &std::path::Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(dir.join("fiber.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    let t_last = rows.last().unwrap()[0];
+    let mut shape: Vec<(usize, f64, f64)> = rows
+        .iter()
+        .filter(|r| r[0] == t_last && r[1] == 0.0)
+        .map(|r| (r[2] as usize, r[3], r[4]))
+        .collect();
+    shape.sort_by_key(|s| s.0);
+    shape.into_iter().map(|(_, x, y)| (x, y)).collect()
+}
+
+fn run_shape(case: &Case, tag: &str) -> Vec<(f64, f64)> {
+    let dir = common::tmpdir("fiber", tag);
+    run::run(case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
+    let s = last_shape(&dir);
+    std::fs::remove_dir_all(&dir).unwrap();
+    s
+}
+
+/// `midpoint-clamped` on the 5.0 cm fiber (51 particles: the centre held, its neighbours
+/// tied across the axis). Under a load normal to the fiber at one end, damped to rest, the
+/// loaded half is a cantilever of length a = L/2 (tip deflection P a³/(3 EI) = 0.01 a here:
+/// reached −2.9 %, the discrete clamp; tolerance 5 %) and the other half stays nearly
+/// straight on the axis (its tip moves 3.1 % of the loaded tip, through the tie's first
+/// cell; tolerance 10 %). With the pin of `midpoint` the same load
+/// turns the whole fiber about its centre: the other tip moves the other way, by more than
+/// the loaded one. Symmetric, both constraints are the same fiber: the vibration case's
+/// shape after 0.05 s agrees to 1e-12 m.
+#[test]
+fn midpoint_clamp_holds_the_tangent_and_a_pin_does_not() {
+    let (ei, a): (f64, f64) = (2.8e-3, 0.025);
+    let p = 0.03 * ei / (a * a);
+    let force = format!("load.point_force=[{p}, 0.0]");
+    let set = |constraint: &str| {
+        builtin(
+            "vibration",
+            &[
+                "fiber.0.initial_deflection=0",
+                "fiber.0.damping=600",
+                "load.point_index=-1",
+                &force,
+                "time.t_end=0.12",
+                "output.vtk_every=0",
+                &format!("fiber.0.constraint={constraint}"),
+            ],
+        )
+    };
+    let clamp = run_shape(&set("midpoint-clamped"), "clamp");
+    let (x0, n) = (0.1, clamp.len());
+    assert_eq!(n, 51);
+    let (loaded, other) = (clamp[n - 1].0 - x0, clamp[0].0 - x0);
+    let want = p * a.powi(3) / (3.0 * ei);
+    eprintln!(
+        "clamp: loaded tip {loaded:.4e} m (cantilever {want:.4e}, {:+.2} %), other tip {other:.4e} m ({:.1} % of it)",
+        100.0 * (loaded / want - 1.0),
+        100.0 * other / loaded
+    );
+    assert!((loaded / want - 1.0).abs() < 0.05, "{loaded} vs {want}");
+    assert!(other.abs() < 0.1 * loaded, "{other} vs {loaded}");
+    // The tie: the centre's neighbours on one line with the axis.
+    assert!((clamp[24].0 - clamp[26].0).abs() < 1e-12 * x0);
+    let pin = run_shape(&set("midpoint"), "pin");
+    let (loaded_pin, other_pin) = (pin[n - 1].0 - x0, pin[0].0 - x0);
+    assert!(
+        other_pin < 0.0 && -other_pin > loaded,
+        "the pin turns: {other_pin} vs {loaded}"
+    );
+    assert!(loaded_pin > loaded);
+    // Symmetric: the same fiber.
+    let sym = |c: &str| {
+        let case = builtin(
+            "vibration",
+            &[
+                "time.t_end=0.05",
+                "output.vtk_every=0",
+                &format!("fiber.0.constraint={c}"),
+            ],
+        );
+        run_shape(&case, &format!("sym-{c}"))
+    };
+    let (s_pin, s_clamp) = (sym("midpoint"), sym("midpoint-clamped"));
+    let worst = s_pin
+        .iter()
+        .zip(&s_clamp)
+        .map(|(a, b)| (a.0 - b.0).abs().max((a.1 - b.1).abs()))
+        .fold(0.0, f64::max);
+    let moved = (s_pin[0].0 - x0).abs();
+    assert!(moved > 1e-5, "the symmetric fiber moves: {moved}");
+    assert!(worst < 1e-12, "{worst}");
+}

@@ -21,6 +21,8 @@ pub struct Chain {
     pub elasticity: Elasticity,
     pub constraint: Constraint,
     pub held: Vec<bool>,
+    /// Two particles tied across the rest axis ([`crate::case::FiberLayout::tied`]).
+    pub tied: Option<[usize; 2]>,
     /// External force on each particle [N per m of depth].
     pub load: Vec<[f64; 2]>,
     /// Relaxation damping rate γ [1/s].
@@ -123,6 +125,7 @@ impl Fibers {
                 elasticity,
                 constraint: fc.constraint,
                 held: layout.held,
+                tied: layout.tied,
                 load,
                 damping: fc.damping,
                 mass,
@@ -226,6 +229,23 @@ impl Fibers {
                     if s > worst.0 {
                         worst = (s, i);
                     }
+                }
+            }
+            if let Some([a, b]) = ch.tied {
+                // The tie: both get the mean of their accelerations normal to the rest axis
+                // (equal masses: the pair's normal force is kept, its torque about the held
+                // centre goes to the support).
+                let normal = [-ch.axis[1], ch.axis[0]];
+                let (ia, ib) = (
+                    self.slot[ch.ids[a] as usize] as usize,
+                    self.slot[ch.ids[b] as usize] as usize,
+                );
+                let an = |r: &Rate| r.ax * normal[0] + r.ay * normal[1];
+                let (na, nb) = (an(&rates[ia]), an(&rates[ib]));
+                let mean = 0.5 * (na + nb);
+                for (i, own) in [(ia, na), (ib, nb)] {
+                    rates[i].ax += (mean - own) * normal[0];
+                    rates[i].ay += (mean - own) * normal[1];
                 }
             }
             ch.x = x;
