@@ -120,8 +120,9 @@ enum Command {
         #[arg(long)]
         figures_only: bool,
         /// Run nothing: write the record of the study in --out into this folder (per case
-        /// case.toml, run.json, summary.json, series.csv thinned to 10 ms, fiber.csv at the
-        /// mode changes; the figures and the table), small enough to keep in a repository.
+        /// case.toml, run.json, summary.json, series.csv thinned to 10 ms, ends.csv with the
+        /// fiber ends at every row (for the modes), fiber.csv at the mode changes; the figures
+        /// and the table), small enough to keep in a repository.
         /// `--figures-only --out RECORD` writes its figures and table again.
         #[arg(long, value_name = "DIR", conflicts_with = "figures_only")]
         record: Option<PathBuf>,
