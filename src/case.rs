@@ -48,17 +48,17 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
     ),
     (
         "paper-flex-3.3",
-        "the paper's flexible 3.3 cm fiber (midpoint fixed), dx = 1 mm, to t = 4 s",
+        "the paper's flexible 3.3 cm fiber (midpoint clamped), dx = 1 mm, to t = 4 s",
         include_str!("../cases/paper-flex-3.3.toml"),
     ),
     (
         "paper-flex-5.0",
-        "the paper's flexible 5.0 cm fiber (midpoint fixed), dx = 1 mm, to t = 4 s",
+        "the paper's flexible 5.0 cm fiber (midpoint clamped), dx = 1 mm, to t = 4 s",
         include_str!("../cases/paper-flex-5.0.toml"),
     ),
     (
         "paper-flex-8.0",
-        "the paper's flexible 8.0 cm fiber (midpoint fixed), dx = 1 mm, to t = 4 s",
+        "the paper's flexible 8.0 cm fiber (midpoint clamped), dx = 1 mm, to t = 4 s",
         include_str!("../cases/paper-flex-8.0.toml"),
     ),
 ];
@@ -106,7 +106,7 @@ pub struct Case {
 pub enum Constraint {
     /// Nothing held.
     Free,
-    /// The paper's fixed midpoint: the centre particle for an odd count, the two central ones
+    /// A fixed midpoint: the centre particle for an odd count, the two central ones
     /// for an even count (which also fixes the tangent there). So with an odd count the fiber
     /// can turn about its midpoint like a pin, with an even one it cannot: which of the two a
     /// case gets depends on L/dx (docs/method.md §2.6).
@@ -185,9 +185,10 @@ pub struct FiberCase {
     /// Particle mass [kg per m of depth]; default ρ0·dx² (the fluid's: "same density").
     #[serde(default)]
     pub mass: Option<f64>,
-    /// How the fiber is held: "midpoint" (default, the paper's: a pin at the centre particle
-    /// for an odd count, the two central particles held for an even one), "midpoint-clamped"
-    /// (the midpoint and its tangent, any count), "clamped-start", "rigid" or "free".
+    /// How the fiber is held: "midpoint" (default: a pin at the centre particle for an odd
+    /// count, the two central particles held for an even one), "midpoint-clamped" (the
+    /// midpoint and its tangent, any count; the paper cases'), "clamped-start", "rigid" or
+    /// "free".
     #[serde(default = "d_constraint")]
     pub constraint: Constraint,
     /// Where the row of particles ends: "at-ends" (default, the paper's: a particle at each

@@ -103,7 +103,8 @@ fn check_prints_derived_quantities() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("time.cfl"));
     // Which particles a fiber's constraint holds, and whether the fiber can turn about them:
     // "midpoint" is a pin for an odd count (5.0 cm: 51) and a clamp for an even one (3.3 cm:
-    // 34), "midpoint-clamped" a clamp for both.
+    // 34), "midpoint-clamped" (the paper cases' since the pin and the clamp were compared at
+    // dx = 1 mm) a clamp for both.
     let held = |args: &[&str]| -> String {
         let out = bin().arg("check").args(args).output().unwrap();
         assert!(out.status.success(), "{args:?}");
@@ -114,20 +115,20 @@ fn check_prints_derived_quantities() {
             .trim()
             .to_string()
     };
-    let pin = held(&["paper-flex-5.0"]);
+    let pin = held(&["paper-flex-5.0", "--set", "fiber.0.constraint=midpoint"]);
     assert!(pin.starts_with("held [25]: a pin"), "{pin}");
-    let clamp = held(&[
-        "paper-flex-5.0",
-        "--set",
-        "fiber.0.constraint=midpoint-clamped",
-    ]);
+    let clamp = held(&["paper-flex-5.0"]);
     assert!(
         clamp.starts_with(
             "held [25]: clamped at the midpoint (the centre held, its neighbours tied"
         ),
         "{clamp}"
     );
-    let even = held(&["paper-flex-3.3"]);
+    assert_eq!(
+        held(&["paper-flex-3.3"]),
+        "held [16, 17]: clamped at the midpoint (position and tangent)"
+    );
+    let even = held(&["paper-flex-3.3", "--set", "fiber.0.constraint=midpoint"]);
     assert!(
         even.starts_with("held [16, 17]: the midpoint between"),
         "{even}"
