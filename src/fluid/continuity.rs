@@ -118,7 +118,7 @@ mod tests {
     /// missing image or a halved term −50 %).
     #[test]
     fn eq9_through_the_pass_is_its_sum_and_minus_rho_div_u() {
-        let (m, mut p, _) = lattice();
+        let (m, mut p, pairs) = lattice();
         let walls = m.mirror.unwrap();
         let length = NX as f64 * DX;
         let brute = |p: &crate::particles::Particles| -> Vec<f64> {
@@ -150,8 +150,8 @@ mod tests {
                 })
                 .collect()
         };
+        // The pair list stays valid: the velocities change below, not the positions.
         let pass = |p: &crate::particles::Particles| -> Vec<f64> {
-            let (m, _, pairs) = lattice();
             let mut out = Vec::new();
             rates::compute_density_rates_with(
                 &m,
