@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
 
+pub mod keys;
+
 /// The case-file format this build reads.
 pub const CASE_VERSION: u32 = 1;
 
@@ -63,18 +65,21 @@ pub const BUILTIN: &[(&str, &str, &str)] = &[
     ),
 ];
 
-/// A simulation case. See `fibersph cases show channel` for every key with its unit, default
-/// and allowed range.
+/// A simulation case. Every key's unit, default, allowed range and meaning are in
+/// [`keys::KEYS`] (`fibersph cases keys`, docs/case-keys.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
-    /// Case-file format version; must be 1.
+    /// Case-file format version.
+    /// Key `version` of [`keys::KEYS`] (default, range, meaning).
     pub version: u32,
     /// Short name, used for the default output directory.
-    #[serde(default)]
+    /// Key `name` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::name")]
     pub name: String,
     /// Free text.
-    #[serde(default)]
+    /// Key `description` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::description")]
     pub description: String,
     pub domain: Domain,
     #[serde(default)]
@@ -157,52 +162,51 @@ pub enum Stiffness {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FiberCase {
-    /// Length L [m] (first to last particle, or clamp point to last particle for
-    /// `clamped-start`; with `ends = "inset"` the length the row covers). > 0.
+    /// Length L [m].
+    /// Key `fiber.N.length` of [`keys::KEYS`] (default, range, meaning).
     pub length: f64,
-    /// Number of particles [-]. Default: L/dx + 1 (L/dx + 1.5 for `clamped-start`, L/dx for
-    /// `ends = "inset"`, rounded), so that the spacing is dx. Range [3, 100000].
+    /// Number of particles; `None`: the one that makes the spacing dx.
+    /// Key `fiber.N.count` of [`keys::KEYS`] (default, range, meaning).
     #[serde(default)]
     pub count: Option<u32>,
-    /// Position of the fiber's midpoint [m] (for `clamped-start`: of the clamp point).
+    /// Position of the midpoint (of the clamp point for `clamped-start`) [m].
+    /// Key `fiber.N.center` of [`keys::KEYS`] (default, range, meaning).
     pub center: [f64; 2],
-    /// Direction of the fiber from its first to its last particle [deg from +x]. Default 90
-    /// (across the channel, the paper's). Range [-360, 360].
-    #[serde(default = "d_angle")]
+    /// Direction from the first to the last particle [deg from +x].
+    /// Key `fiber.N.angle` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_angle")]
     pub angle: f64,
-    /// Bending rigidity EI [N m² per m of depth, i.e. J m]. Default 2.8e-3 (the paper). ≥ 0.
-    #[serde(default = "d_ei")]
+    /// Bending rigidity EI [N m² per m of depth].
+    /// Key `fiber.N.ei` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_ei")]
     pub ei: f64,
-    /// Tension stiffness EA [N per m of depth], or "auto": 100 times the largest expected
-    /// tension (the paper's rule; see `fibersph check`). Default "auto". > 0.
-    #[serde(default = "d_ea")]
+    /// Tension stiffness EA [N per m of depth], or "auto".
+    /// Key `fiber.N.ea` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_ea")]
     pub ea: Stiffness,
-    /// Factor on the moment of Eq. (18): 2 (default) makes `ei` the physical rigidity;
-    /// 1 is Eq. (18) as printed, under which the fiber bends as if its rigidity were EI/2.
-    /// Range [0.5, 4].
-    #[serde(default = "d_cm")]
+    /// Factor c_m on the moment of Eq. (18) [-].
+    /// Key `fiber.N.c_m` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_c_m")]
     pub c_m: f64,
-    /// Particle mass [kg per m of depth]; default ρ0·dx² (the fluid's: "same density").
+    /// Particle mass [kg per m of depth]; `None`: ρ0·dx².
+    /// Key `fiber.N.mass` of [`keys::KEYS`] (default, range, meaning).
     #[serde(default)]
     pub mass: Option<f64>,
-    /// How the fiber is held: "midpoint" (default: a pin at the centre particle for an odd
-    /// count, the two central particles held for an even one), "midpoint-clamped" (the
-    /// midpoint and its tangent, any count; the paper cases'), "clamped-start", "rigid" or
-    /// "free".
-    #[serde(default = "d_constraint")]
+    /// How the fiber is held.
+    /// Key `fiber.N.constraint` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_constraint")]
     pub constraint: Constraint,
-    /// Where the row of particles ends: "at-ends" (default, the paper's: a particle at each
-    /// end, the row covers L + ds) or "inset" (each particle in the middle of its L/N, the
-    /// row covers L; not with `clamped-start`).
-    #[serde(default)]
+    /// Where the row of particles ends.
+    /// Key `fiber.N.ends` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_ends")]
     pub ends: Ends,
-    /// Velocity damping rate [1/s], only to reach a static equilibrium. Default 0. ≥ 0.
-    #[serde(default)]
+    /// Velocity damping rate [1/s].
+    /// Key `fiber.N.damping` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_damping")]
     pub damping: f64,
-    /// Initial transverse deflection: amplitude [m] of the static shape of a uniformly loaded
-    /// cantilever on each half (from the held midpoint) or on the whole fiber (clamped), used
-    /// to start free vibrations. Default 0.
-    #[serde(default)]
+    /// Initial transverse deflection amplitude [m].
+    /// Key `fiber.N.initial_deflection` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fiber_initial_deflection")]
     pub initial_deflection: f64,
 }
 
@@ -367,23 +371,24 @@ impl FiberCase {
 }
 
 /// External loads on every fiber (validation cases).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Load {
-    /// Dead tip load on the last particle, normal to the fiber's undeformed axis (turned −90°
-    /// from it), of size P = α·EI/L² [N per m of depth]. Default 0. Range [0, 1000].
-    #[serde(default)]
+    /// Dead tip load P = α·EI/L² [-].
+    /// Key `load.alpha` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::load_alpha")]
     pub alpha: f64,
-    /// Uniform load [N per m of length, per m of depth] on every particle's share of length.
-    /// Default [0, 0].
-    #[serde(default)]
+    /// Uniform load [N per m of length, per m of depth].
+    /// Key `load.uniform` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::load_uniform")]
     pub uniform: [f64; 2],
-    /// Index of a particle (in chain order; negative counts from the end, -1 = last) that
-    /// carries `point_force`. Default: none.
+    /// Index of the particle that carries `point_force`; `None`: no point load.
+    /// Key `load.point_index` of [`keys::KEYS`] (default, range, meaning).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub point_index: Option<i64>,
-    /// Force on particle `point_index` of every fiber [N per m of depth]. Default [0, 0].
-    #[serde(default)]
+    /// Force on particle `point_index` [N per m of depth].
+    /// Key `load.point_force` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::load_point_force")]
     pub point_force: [f64; 2],
 }
 
@@ -391,14 +396,18 @@ pub struct Load {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Domain {
-    /// Period in x [m] (the channel length). > 0, a whole number of dx, ≥ 5h.
+    /// Period in x, the channel length [m].
+    /// Key `domain.length` of [`keys::KEYS`] (default, range, meaning).
     pub length: f64,
-    /// Distance between the walls [m]. > 0, a whole number of dx.
+    /// Distance between the walls [m].
+    /// Key `domain.height` of [`keys::KEYS`] (default, range, meaning).
     pub height: f64,
-    /// Particle spacing dx [m]. > 0.
+    /// Particle spacing dx [m].
+    /// Key `domain.dx` of [`keys::KEYS`] (default, range, meaning).
     pub dx: f64,
-    /// Smoothing length over spacing, h/dx [-]. Default 1 (the paper). Range [0.5, 2].
-    #[serde(default = "one")]
+    /// Smoothing length over spacing, h/dx [-].
+    /// Key `domain.h_over_dx` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::domain_h_over_dx")]
     pub h_over_dx: f64,
 }
 
@@ -406,75 +415,57 @@ pub struct Domain {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Fluid {
-    /// Fill the channel with fluid particles. Default true; false runs fibers in vacuum.
-    #[serde(default = "yes")]
+    /// Fill the channel with fluid particles.
+    /// Key `fluid.enabled` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_enabled")]
     pub enabled: bool,
-    /// Reference density ρ0 [kg/m³]. Default 1000. > 0.
-    #[serde(default = "d_rho0")]
+    /// Reference density ρ0 [kg/m³].
+    /// Key `fluid.density` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_density")]
     pub density: f64,
-    /// Dynamic viscosity μ [Pa s]. Default 0.004 (the paper). > 0.
-    #[serde(default = "d_mu")]
+    /// Dynamic viscosity μ [Pa s].
+    /// Key `fluid.viscosity` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_viscosity")]
     pub viscosity: f64,
-    /// Speed of sound c in Eq. (11) [m/s]. Default 100 (the paper). > 0.
-    #[serde(default = "d_c")]
+    /// Speed of sound c of Eq. (11) [m/s].
+    /// Key `fluid.sound_speed` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_sound_speed")]
     pub sound_speed: f64,
-    /// δ of the density diffusion (δ-SPH, Molteni & Colagrossi 2009) added to Eq. (9)
-    /// [-]; 0 = off (the paper's scheme, which diverges past u_mean ≈ 2.1 m/s in the 8.0 cm
-    /// case at dx = 1 mm; docs/fluid-fidelity.md). Default 0.1. Range [0, 1].
-    #[serde(default = "d_delta")]
+    /// δ of the δ-SPH density diffusion in Eq. (9) [-].
+    /// Key `fluid.density_diffusion` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_density_diffusion")]
     pub density_diffusion: f64,
-    /// A of the particle shifting (Lind et al. 2012, Skillen et al. 2013): fluid particles
-    /// move by −A h |u| Δt ∇C after every step [-]; 0 = off (the paper's scheme). Default 0.
-    /// Range [0, 10].
-    #[serde(default)]
+    /// A of the particle shifting [-].
+    /// Key `fluid.shifting` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_shifting")]
     pub shifting: f64,
-    /// Background pressure p_b of the transport-velocity correction (Adami, Hu & Adams 2013)
-    /// [Pa]: fluid particles move by −2 p_b Δt²/ρ ∇C after every step, which keeps them
-    /// ordered without entering the momentum; 0 = off (the paper's scheme). Default 0. Range
-    /// [0, ρ0 h²/(4 Δt²)] with Δt the fixed step or the acoustic limit at rest (4 ρ0 c² = 4e7 Pa
-    /// in the paper's channel at the default cfl); ρ0 c² is Adami et al.'s value.
-    #[serde(default)]
+    /// Background pressure p_b of the transport-velocity shift [Pa].
+    /// Key `fluid.background_pressure` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_background_pressure")]
     pub background_pressure: f64,
-    /// Width of the band next to each wall where the shifting (`shifting`,
-    /// `background_pressure`) acts [m]: full within this distance of a wall, falling
-    /// linearly to zero over the next 2h, nothing beyond; 0 = everywhere. Default 0. Range
-    /// [0, height/2]. A band keeps the shift in the sheared layers at the walls and out of a
-    /// fiber's neighbourhood (docs/fluid-fidelity.md).
-    #[serde(default)]
+    /// Width of the band at each wall where the shift acts [m]; 0: everywhere.
+    /// Key `fluid.shifting_band` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_shifting_band")]
     pub shifting_band: f64,
-    /// With a `shifting_band`: the shift acts in the bulk too, everywhere farther than this
-    /// distance from every fiber particle [m] (rising linearly to full over the next 2h),
-    /// so that the wake is kept in order while a fiber's neighbourhood keeps the paper's
-    /// scheme; `volume_correction_in_band` still holds the wall band alone. Default 0 (off:
-    /// the band only). Range 0 or [2h, height/2].
-    #[serde(default)]
+    /// Distance from the fibers beyond which the band's shift also acts in the bulk [m].
+    /// Key `fluid.shifting_fiber_clearance` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_shifting_fiber_clearance")]
     pub shifting_fiber_clearance: f64,
-    /// Uniform offset P0 added to the pressure of Eq. (11) [Pa], P = c²(ρ − ρ0) + P0: it
-    /// enters the momentum equation (unlike `background_pressure`). A uniform pressure moves
-    /// nothing in the continuum; in SPH it does, both ways: the one-step drag of a disordered
-    /// flow moves with it, and the square lattice at rest is unstable under it (measured in
-    /// docs/fluid-fidelity.md; a warning says so). Experimental. 0 = the paper's scheme.
-    /// Default 0. Range [0, ρ0 c²] (ρ0 c² = 1e7 Pa in the paper's channel).
-    #[serde(default)]
+    /// Uniform offset P0 of the pressure of Eq. (11) [Pa].
+    /// Key `fluid.pressure_offset` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_pressure_offset")]
     pub pressure_offset: f64,
-    /// Rescale the densities after every step so that the particles' volumes Σ m/ρ stay at
-    /// their value as set up (a closed, periodic channel with mirror walls; the fluid fills
-    /// length × height, a fiber's particles add theirs): the mean pressure cannot drift [-].
-    /// Default false (the paper's scheme).
-    #[serde(default)]
+    /// Hold the particles' total volume Σ m/ρ at its initial value.
+    /// Key `fluid.volume_correction` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_volume_correction")]
     pub volume_correction: bool,
-    /// With `volume_correction` and a `shifting_band`: instead of the whole fluid's volume,
-    /// hold the mean density of the fluid in the band (where the shift acts) at that of the
-    /// fluid outside it, so that the band's rows slide while the rest keeps the paper's
-    /// scheme, its mean-density drift included (the drift that the whole-fluid correction
-    /// removes takes 58 % off a fiber's drag after 50 ms; docs/fluid-fidelity.md) [-].
-    /// Default false.
-    #[serde(default)]
+    /// Hold the band's mean density at the rest's instead.
+    /// Key `fluid.volume_correction_in_band` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_volume_correction_in_band")]
     pub volume_correction_in_band: bool,
-    /// Where a fiber particle's pressure in Eq. (12) comes from: "fluid" (the fluid's around
-    /// it, extrapolated as for an Adami wall particle; default) or "continuity" (its own
-    /// density by Eq. 9); `crate::fiber::pressure` says why the default is "fluid".
-    #[serde(default)]
+    /// Where a fiber particle's pressure in Eq. (12) comes from.
+    /// Key `fluid.fiber_pressure` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::fluid_fiber_pressure")]
     pub fiber_pressure: FiberPressure,
 }
 
@@ -482,28 +473,21 @@ pub struct Fluid {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Walls {
-    /// Wall treatment: "mirror" (mirror-image particles, default) or "particles" (fixed wall
-    /// particles with the Adami et al. 2012 boundary condition). "particles" is refused for a
-    /// fluid driven along the walls (`body_force.g_x` not zero) unless
-    /// `walls.allow_sliding = true`: a fluid row sliding over the fixed lattice feels a
-    /// corrugated wall, and the paper's channel diverges (README, docs/fluid-fidelity.md).
-    #[serde(default = "d_wall_model")]
+    /// Wall treatment.
+    /// Key `walls.model` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::walls_model")]
     pub model: WallModel,
-    /// Accept `model = "particles"` under a flow along the walls, knowing that its wall force
-    /// is not physical there (for tests of the code paths, not for results). Default false.
-    #[serde(default)]
+    /// Accept `model = "particles"` under a flow along the walls.
+    /// Key `walls.allow_sliding` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::walls_allow_sliding")]
     pub allow_sliding: bool,
-    /// The streamwise velocity of a mirror image in the viscous term: "mirror" (−u, the
-    /// paper's no-slip mirror; default) or "balance" (−u − (f/ν) d², d the distance from the
-    /// wall and f the outer flow's acceleration along it: the velocity profile continued
-    /// through the wall with the wall's momentum balance ν u_yy = −f; src/boundary/walls.rs).
-    /// Mirror walls only.
-    #[serde(default = "d_image_velocity")]
+    /// The streamwise velocity of a mirror image in the viscous term.
+    /// Key `walls.image_velocity` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::walls_image_velocity")]
     pub image_velocity: ImageVelocity,
-    /// Rows of fixed wall particles on each side for `model = "particles"`, and the depth
-    /// (in dx) of the band beyond each wall that the neighbor search covers [-]. Default 3.
-    /// Range: ≥ 3 and ≥ 2h/dx, ≤ 10.
-    #[serde(default = "d_rows")]
+    /// Wall-particle rows per side, and the depth of the search band [dx].
+    /// Key `walls.rows` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::walls_rows")]
     pub rows: u32,
 }
 
@@ -511,18 +495,21 @@ pub struct Walls {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CohesionCase {
-    /// Switch Eq. (13) on or off. Default true (the paper).
-    #[serde(default = "yes")]
+    /// Switch Eq. (13) on or off.
+    /// Key `cohesion.enabled` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::cohesion_enabled")]
     pub enabled: bool,
-    /// s_ab [m/s²]. Default 5 (the paper). ≥ 0.
-    #[serde(default = "d_s")]
+    /// s_ab of Eq. (13) [m/s²].
+    /// Key `cohesion.strength` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::cohesion_strength")]
     pub strength: f64,
-    /// k in the range kh [-]. Default 2. Range (0, 2] (kh must lie inside the kernel support).
-    #[serde(default = "d_k")]
+    /// k in the range kh of Eq. (13) [-].
+    /// Key `cohesion.k` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::cohesion_k")]
     pub k: f64,
-    /// Whether wall particles are partners of Eq. (13) for fluid particles. Default true, so
-    /// that the force is balanced next to a wall as in the bulk.
-    #[serde(default = "yes")]
+    /// Whether wall particles and images are partners of Eq. (13).
+    /// Key `cohesion.with_walls` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::cohesion_with_walls")]
     pub with_walls: bool,
 }
 
@@ -530,56 +517,39 @@ pub struct CohesionCase {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Porous {
-    /// Damp u_y of the fluid in the layer. Default false (the built-in paper channels: true).
-    #[serde(default)]
+    /// Damp u_y in the porous layer.
+    /// Key `porous.enabled` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::porous_enabled")]
     pub enabled: bool,
-    /// Start of the layer in x [m]. Default 0 (the inlet, just downstream of the periodic
-    /// seam). Range [0, domain.length).
-    #[serde(default)]
+    /// Start of the layer in x [m].
+    /// Key `porous.x_start` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::porous_x_start")]
     pub x_start: f64,
-    /// Thickness in x [m]. Default 0.05. Range (0, domain.length].
-    #[serde(default = "d_porous_thickness")]
+    /// Thickness of the layer in x [m].
+    /// Key `porous.thickness` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::porous_thickness")]
     pub thickness: f64,
-    /// Porosity n_w [-]. Default 0.9 (the paper). Range (0, 1).
-    #[serde(default = "d_porosity")]
+    /// Porosity n_w [-].
+    /// Key `porous.porosity` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::porous_porosity")]
     pub porosity: f64,
-    /// Grain diameter d [m]. Default 1e-3 (the paper). > 0.
-    #[serde(default = "d_grain")]
+    /// Grain diameter d [m].
+    /// Key `porous.grain_diameter` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::porous_grain_diameter")]
     pub grain_diameter: f64,
-}
-
-impl Default for Porous {
-    fn default() -> Self {
-        Self {
-            enabled: false,
-            x_start: 0.0,
-            thickness: d_porous_thickness(),
-            porosity: d_porosity(),
-            grain_diameter: d_grain(),
-        }
-    }
-}
-
-fn d_porous_thickness() -> f64 {
-    0.05
-}
-fn d_porosity() -> f64 {
-    0.9
-}
-fn d_grain() -> f64 {
-    1e-3
 }
 
 /// The body force acting on every moving particle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BodyForce {
-    /// g_x(t) [m/s²]: a number, or a table `[[t, g], …]` interpolated linearly and held
-    /// constant outside it. The paper's Eq. (2) is `[[0.0, 0.8], [3.0, 9.8]]`. Default 0.
-    #[serde(default)]
+    /// g_x(t) [m/s²]: a constant or a piecewise-linear table.
+    /// Key `body_force.g_x` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::body_force_g_x")]
     pub g_x: Schedule,
-    /// g_y [m/s²], constant. Default 0.
-    #[serde(default)]
+    /// g_y [m/s²], constant.
+    /// Key `body_force.g_y` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::body_force_g_y")]
     pub g_y: f64,
 }
 
@@ -602,20 +572,24 @@ pub enum AutoWord {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Time {
-    /// End time [s]. > 0.
+    /// End time [s].
+    /// Key `time.t_end` of [`keys::KEYS`] (default, range, meaning).
     pub t_end: f64,
-    /// Time step [s] or "auto" (the smallest of the acoustic, viscous and force criteria).
-    /// Default "auto". A fixed dt must not exceed the acoustic limit cfl·h/c.
-    #[serde(default = "d_dt")]
+    /// Time step [s] or "auto".
+    /// Key `time.dt` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::time_dt")]
     pub dt: DtSetting,
-    /// Acoustic number: dt ≤ cfl·h/(c + |u|max). Default 0.25 (Morris 1997). Range (0, 1].
-    #[serde(default = "d_cfl")]
+    /// Acoustic number [-].
+    /// Key `time.cfl` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::time_cfl")]
     pub cfl: f64,
-    /// Viscous number: dt ≤ viscous_number·h²/ν. Default 0.125. Range (0, 1].
-    #[serde(default = "d_visc")]
+    /// Viscous number [-].
+    /// Key `time.viscous_number` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::time_viscous_number")]
     pub viscous_number: f64,
-    /// Force number: dt ≤ force_number·√(h/|a|max). Default 0.25. Range (0, 1].
-    #[serde(default = "d_cfl")]
+    /// Force number [-].
+    /// Key `time.force_number` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::time_force_number")]
     pub force_number: f64,
 }
 
@@ -623,21 +597,21 @@ pub struct Time {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Output {
-    /// Interval between rows of `series.csv` [s]. Default 1e-3. > 0.
-    #[serde(default = "d_sample")]
+    /// Interval between rows of `series.csv` [s].
+    /// Key `output.sample_every` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::output_sample_every")]
     pub sample_every: f64,
-    /// Interval between ParaView snapshots in `vtk/` [s]; 0 writes only the first and last.
-    /// Default 0.01. ≥ 0.
-    #[serde(default = "d_vtk")]
+    /// Interval between ParaView snapshots [s]; 0: the first and last only.
+    /// Key `output.vtk_every` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::output_vtk_every")]
     pub vtk_every: f64,
-    /// Bins across the channel for `profile.csv` (binned u_x(y) at each sample); 0 = none.
-    /// Default 0. Range [0, 10000].
-    #[serde(default)]
+    /// Bins across the channel for `profile.csv`; 0: none.
+    /// Key `output.profile_bins` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::output_profile_bins")]
     pub profile_bins: u32,
-    /// Checkpoint interval: a number is simulated time [s]; a string with a unit is wall-clock
-    /// time ("90s", "10min", "2h"). Default "10min". A checkpoint is also written at the end
-    /// and when the run is interrupted (Ctrl-C, SIGTERM).
-    #[serde(default = "d_ckpt")]
+    /// Checkpoint interval: simulated [s] or wall-clock time.
+    /// Key `output.checkpoint_every` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::output_checkpoint_every")]
     pub checkpoint_every: CheckpointEvery,
 }
 
@@ -684,151 +658,123 @@ impl CheckpointEvery {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Guards {
-    /// Smallest allowed ρ/ρ0 of a fluid particle [-]. Default 0.8. Range (0, 1).
-    #[serde(default = "d_rmin")]
+    /// Smallest allowed ρ/ρ0 of a fluid particle [-].
+    /// Key `guards.density_min` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::guards_density_min")]
     pub density_min: f64,
-    /// Largest allowed ρ/ρ0 of a fluid particle [-]. Default 1.2. Range (1, 10].
-    #[serde(default = "d_rmax")]
+    /// Largest allowed ρ/ρ0 of a fluid particle [-].
+    /// Key `guards.density_max` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::guards_density_max")]
     pub density_max: f64,
 }
 
-fn one() -> f64 {
-    1.0
-}
-fn yes() -> bool {
-    true
-}
-fn d_rho0() -> f64 {
-    1000.0
-}
-/// δ-SPH's usual value (Antuono et al. 2010).
-fn d_delta() -> f64 {
-    0.1
-}
-fn d_mu() -> f64 {
-    0.004
-}
-fn d_c() -> f64 {
-    100.0
-}
-fn d_angle() -> f64 {
-    90.0
-}
-fn d_ei() -> f64 {
-    2.8e-3
-}
-fn d_ea() -> Stiffness {
-    Stiffness::Auto(AutoWord::Auto)
-}
-fn d_cm() -> f64 {
-    2.0
-}
-fn d_constraint() -> Constraint {
-    Constraint::Midpoint
-}
-fn d_rows() -> u32 {
-    3
-}
-fn d_wall_model() -> WallModel {
-    WallModel::Mirror
-}
-fn d_image_velocity() -> ImageVelocity {
-    ImageVelocity::Mirror
-}
-fn d_s() -> f64 {
-    5.0
-}
-fn d_k() -> f64 {
-    2.0
-}
-fn d_dt() -> DtSetting {
-    DtSetting::Auto(AutoWord::Auto)
-}
-fn d_cfl() -> f64 {
-    0.25
-}
-fn d_visc() -> f64 {
-    0.125
-}
-fn d_sample() -> f64 {
-    1e-3
-}
-fn d_vtk() -> f64 {
-    0.01
-}
-fn d_ckpt() -> CheckpointEvery {
-    CheckpointEvery::Wall("10min".into())
-}
-fn d_rmin() -> f64 {
-    0.8
-}
-fn d_rmax() -> f64 {
-    1.2
+/// Each key's serde default, read from [`keys::KEYS`].
+mod d {
+    use super::*;
+
+    macro_rules! from_table {
+        ($($f:ident: $t:ty = $key:literal;)*) => {
+            $(pub(super) fn $f() -> $t {
+                keys::default_of($key)
+            })*
+        };
+    }
+
+    from_table! {
+        name: String = "name";
+        description: String = "description";
+        fiber_angle: f64 = "fiber.N.angle";
+        fiber_ei: f64 = "fiber.N.ei";
+        fiber_ea: Stiffness = "fiber.N.ea";
+        fiber_c_m: f64 = "fiber.N.c_m";
+        fiber_constraint: Constraint = "fiber.N.constraint";
+        fiber_ends: Ends = "fiber.N.ends";
+        fiber_damping: f64 = "fiber.N.damping";
+        fiber_initial_deflection: f64 = "fiber.N.initial_deflection";
+        load_alpha: f64 = "load.alpha";
+        load_uniform: [f64; 2] = "load.uniform";
+        load_point_force: [f64; 2] = "load.point_force";
+        domain_h_over_dx: f64 = "domain.h_over_dx";
+        fluid_enabled: bool = "fluid.enabled";
+        fluid_density: f64 = "fluid.density";
+        fluid_viscosity: f64 = "fluid.viscosity";
+        fluid_sound_speed: f64 = "fluid.sound_speed";
+        fluid_density_diffusion: f64 = "fluid.density_diffusion";
+        fluid_shifting: f64 = "fluid.shifting";
+        fluid_background_pressure: f64 = "fluid.background_pressure";
+        fluid_shifting_band: f64 = "fluid.shifting_band";
+        fluid_shifting_fiber_clearance: f64 = "fluid.shifting_fiber_clearance";
+        fluid_pressure_offset: f64 = "fluid.pressure_offset";
+        fluid_volume_correction: bool = "fluid.volume_correction";
+        fluid_volume_correction_in_band: bool = "fluid.volume_correction_in_band";
+        fluid_fiber_pressure: FiberPressure = "fluid.fiber_pressure";
+        walls_model: WallModel = "walls.model";
+        walls_allow_sliding: bool = "walls.allow_sliding";
+        walls_image_velocity: ImageVelocity = "walls.image_velocity";
+        walls_rows: u32 = "walls.rows";
+        cohesion_enabled: bool = "cohesion.enabled";
+        cohesion_strength: f64 = "cohesion.strength";
+        cohesion_k: f64 = "cohesion.k";
+        cohesion_with_walls: bool = "cohesion.with_walls";
+        porous_enabled: bool = "porous.enabled";
+        porous_x_start: f64 = "porous.x_start";
+        porous_thickness: f64 = "porous.thickness";
+        porous_porosity: f64 = "porous.porosity";
+        porous_grain_diameter: f64 = "porous.grain_diameter";
+        body_force_g_x: Schedule = "body_force.g_x";
+        body_force_g_y: f64 = "body_force.g_y";
+        time_dt: DtSetting = "time.dt";
+        time_cfl: f64 = "time.cfl";
+        time_viscous_number: f64 = "time.viscous_number";
+        time_force_number: f64 = "time.force_number";
+        output_sample_every: f64 = "output.sample_every";
+        output_vtk_every: f64 = "output.vtk_every";
+        output_profile_bins: u32 = "output.profile_bins";
+        output_checkpoint_every: CheckpointEvery = "output.checkpoint_every";
+        guards_density_min: f64 = "guards.density_min";
+        guards_density_max: f64 = "guards.density_max";
+    }
 }
 
+/// A section left out of a case file: every key at its default.
 impl Default for Fluid {
     fn default() -> Self {
-        Self {
-            enabled: true,
-            density: d_rho0(),
-            viscosity: d_mu(),
-            sound_speed: d_c(),
-            density_diffusion: d_delta(),
-            shifting: 0.0,
-            background_pressure: 0.0,
-            shifting_band: 0.0,
-            shifting_fiber_clearance: 0.0,
-            pressure_offset: 0.0,
-            volume_correction: false,
-            volume_correction_in_band: false,
-            fiber_pressure: FiberPressure::Fluid,
-        }
+        keys::section_default()
     }
 }
 impl Default for Walls {
     fn default() -> Self {
-        Self {
-            model: d_wall_model(),
-            allow_sliding: false,
-            image_velocity: d_image_velocity(),
-            rows: d_rows(),
-        }
+        keys::section_default()
     }
 }
 impl Default for CohesionCase {
     fn default() -> Self {
-        Self {
-            enabled: true,
-            strength: d_s(),
-            k: d_k(),
-            with_walls: true,
-        }
+        keys::section_default()
     }
 }
 impl Default for BodyForce {
     fn default() -> Self {
-        Self {
-            g_x: Schedule::default(),
-            g_y: 0.0,
-        }
+        keys::section_default()
+    }
+}
+impl Default for Porous {
+    fn default() -> Self {
+        keys::section_default()
     }
 }
 impl Default for Output {
     fn default() -> Self {
-        Self {
-            sample_every: d_sample(),
-            vtk_every: d_vtk(),
-            profile_bins: 0,
-            checkpoint_every: d_ckpt(),
-        }
+        keys::section_default()
     }
 }
 impl Default for Guards {
     fn default() -> Self {
-        Self {
-            density_min: d_rmin(),
-            density_max: d_rmax(),
-        }
+        keys::section_default()
+    }
+}
+impl Default for Load {
+    fn default() -> Self {
+        keys::section_default()
     }
 }
 
@@ -913,24 +859,15 @@ pub fn load(spec: &str, overrides: &[String]) -> Result<LoadedCase, CaseError> {
     Ok(LoadedCase { case, source_name })
 }
 
-/// Keys whose default changed since a run could have been started without them: (dotted key,
-/// the value every earlier version ran with). A run's `case.toml` that lacks one of them was
-/// written before the key existed, and it is resumed with that value, so that resuming
-/// never changes a run's scheme ([`older_defaults`]).
-pub const CHANGED_DEFAULTS: [(&str, &str); 1] = [
-    // δ-SPH became the default (0.1) after the paper's scheme (0) diverged at dx = 1 mm.
-    ("fluid.density_diffusion", "0.0"),
-];
-
 /// The `--set` overrides that give a run's `case.toml` text the scheme it was started with:
-/// `KEY=OLD` for each key of [`CHANGED_DEFAULTS`] the text does not set. Empty for a text
+/// `KEY=OLD` for each key whose default changed ([`keys::changed_defaults`]: a key's
+/// `before`) that the text does not set: resuming never changes a run's scheme. Empty for a text
 /// that names them all, or that does not parse (the parse reports that).
 pub fn older_defaults(text: &str) -> Vec<String> {
     let Ok(table) = text.parse::<toml::Table>() else {
         return Vec::new();
     };
-    CHANGED_DEFAULTS
-        .iter()
+    keys::changed_defaults()
         .filter(|(key, _)| {
             let mut node = Some(&table);
             let parts: Vec<&str> = key.split('.').collect();

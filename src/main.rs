@@ -183,6 +183,12 @@ enum Command {
 enum CasesAction {
     /// Print a built-in case as TOML, with every key documented.
     Show { name: String },
+    /// Every case key with its unit, default, allowed range and meaning.
+    Keys {
+        /// As the Markdown of docs/case-keys.md.
+        #[arg(long)]
+        markdown: bool,
+    },
 }
 
 fn main() {

@@ -406,7 +406,7 @@ pub fn resume_with(
     let text = String::from_utf8_lossy(&written);
     let source_name = case_path.to_string_lossy();
     // A key whose default changed since the run started without it keeps the value the run
-    // had (`case::CHANGED_DEFAULTS`).
+    // had (`case::keys::changed_defaults`).
     let older = case::older_defaults(&text);
     if !older.is_empty() {
         tracing::info!(

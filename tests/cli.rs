@@ -32,6 +32,16 @@ fn cases_lists_and_shows_builtins() {
     assert!(toml.contains("version = 1") && toml.contains("sound_speed"));
     let out = bin().args(["cases", "show", "nope"]).output().unwrap();
     assert!(!out.status.success());
+    // The key table, as text and as the Markdown of docs/case-keys.md.
+    let out = bin().args(["cases", "keys"]).output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(out.status.success() && text.contains("fiber.N.c_m  [-]  default: 2.0\n"));
+    let out = bin()
+        .args(["cases", "keys", "--markdown"])
+        .output()
+        .unwrap();
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/case-keys.md"));
+    assert_eq!(String::from_utf8(out.stdout).ok(), docs.ok());
 }
 
 /// Every bad-input fixture fails in `check` and `run` with a message that names its file,

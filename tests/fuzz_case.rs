@@ -6,68 +6,14 @@ use fibersph::case;
 use fibersph::sim::Simulation;
 use proptest::prelude::*;
 
-const KEYS: &[&str] = &[
-    "version",
-    "domain.length",
-    "domain.height",
-    "domain.dx",
-    "domain.h_over_dx",
-    "fluid.enabled",
-    "fluid.density",
-    "fluid.viscosity",
-    "fluid.sound_speed",
-    "fluid.density_diffusion",
-    "fluid.shifting",
-    "fluid.background_pressure",
-    "fluid.shifting_band",
-    "fluid.pressure_offset",
-    "fluid.volume_correction",
-    "fluid.volume_correction_in_band",
-    "fluid.fiber_pressure",
-    "walls.model",
-    "walls.allow_sliding",
-    "walls.image_velocity",
-    "walls.rows",
-    "cohesion.enabled",
-    "cohesion.strength",
-    "cohesion.k",
-    "cohesion.with_walls",
-    "body_force.g_x",
-    "body_force.g_y",
-    "time.t_end",
-    "time.dt",
-    "time.cfl",
-    "time.viscous_number",
-    "time.force_number",
-    "output.sample_every",
-    "output.vtk_every",
-    "output.profile_bins",
-    "output.checkpoint_every",
-    "guards.density_min",
-    "guards.density_max",
-    "fiber.0.length",
-    "fiber.0.count",
-    "fiber.0.center",
-    "fiber.0.angle",
-    "fiber.0.ei",
-    "fiber.0.ea",
-    "fiber.0.c_m",
-    "fiber.0.mass",
-    "fiber.0.constraint",
-    "fiber.0.ends",
-    "fiber.0.damping",
-    "fiber.0.initial_deflection",
-    "load.alpha",
-    "load.uniform",
-    "load.point_index",
-    "load.point_force",
-    "porous.enabled",
-    "porous.x_start",
-    "porous.thickness",
-    "porous.porosity",
-    "porous.grain_diameter",
-    "nokey",
-];
+/// Every key of the case table (`fiber.N.` as the first fiber's), and one that is not a key.
+fn keys() -> Vec<String> {
+    case::keys::KEYS
+        .iter()
+        .map(|k| k.name.replace(".N.", ".0."))
+        .chain(["nokey".to_string(), "fluid.nokey".to_string()])
+        .collect()
+}
 
 fn value() -> impl Strategy<Value = String> {
     prop_oneof![
@@ -88,7 +34,21 @@ fn value() -> impl Strategy<Value = String> {
         Just("nan".to_string()),
         Just("inf".to_string()),
         "[a-z ]{0,6}".prop_map(|s| s),
+        prop::sample::select(words()),
     ]
+}
+
+/// Every word a key of the table accepts, quoted.
+fn words() -> Vec<String> {
+    case::keys::KEYS
+        .iter()
+        .filter_map(|k| match k.range {
+            case::keys::Range::Words(w) => Some(w),
+            _ => None,
+        })
+        .flatten()
+        .map(|w| format!("\"{w}\""))
+        .collect()
 }
 
 proptest! {
@@ -96,7 +56,7 @@ proptest! {
     #[test]
     fn random_overrides_never_panic(
         base in prop::sample::select(vec!["channel", "vibration", "cantilever", "poiseuille"]),
-        sets in prop::collection::vec((prop::sample::select(KEYS.to_vec()), value()), 1..4),
+        sets in prop::collection::vec((prop::sample::select(keys()), value()), 1..4),
     ) {
         let overrides: Vec<String> = sets.iter().map(|(k, v)| format!("{k}={v}")).collect();
         match case::parse(case::builtin(base).unwrap(), base, &overrides) {

@@ -182,6 +182,10 @@ pub fn cases(action: Option<CasesAction>) -> Result<i32> {
             Some(text) => print!("{text}"),
             None => bail!(case::CaseError::Unknown(name)),
         },
+        Some(CasesAction::Keys { markdown }) => match markdown {
+            true => print!("{}", case::keys::markdown()),
+            false => print!("{}", case::keys::text()),
+        },
     }
     Ok(0)
 }
