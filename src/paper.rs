@@ -439,6 +439,9 @@ pub const RECORD_EVERY: f64 = 0.01;
 /// are its run's, not those of the thinned rows) and `fiber.csv` at the output times nearest to the mode changes and the end; the flow-field
 /// PNGs of Figs. 13–15, [`RECORD_FILE`], and the figures and table of the record (from the
 /// record alone, as `fibersph paper --figures-only --out RECORD` writes them again).
+/// A case already in `record` that the study does not hold is kept as it was; [`RECORD_FILE`]
+/// names each case's study, build and date (`sources`), so a record can be written again from
+/// a study of some of its cases. A rewritten case's flow-field PNGs are the study's or none.
 /// Returns the files of the record's figures and table.
 pub fn write_record(study: &Path, record: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     let werr =
@@ -489,25 +492,79 @@ pub fn write_record(study: &Path, record: &Path) -> Result<Vec<PathBuf>, Analysi
     }
     let (from, to) = (study.join("figures"), record.join("figures"));
     std::fs::create_dir_all(&to).map_err(|e| werr(&to, &e))?;
+    let is_field = |n: &str| {
+        ["fig13_", "fig14_", "fig15_"]
+            .iter()
+            .any(|p| n.starts_with(p))
+            && n.ends_with(".png")
+    };
+    // A rewritten case's flow fields are the new run's or none: a field of the run it
+    // replaces is removed.
+    let stem = |name: &str| format!("_{}_", name.replace('.', "_"));
+    if let Ok(entries) = std::fs::read_dir(&to) {
+        for entry in entries.flatten() {
+            let n = entry.file_name().to_string_lossy().into_owned();
+            if is_field(&n) && kept.iter().any(|c| n.contains(&stem(c))) {
+                std::fs::remove_file(entry.path()).map_err(|e| werr(&entry.path(), &e))?;
+            }
+        }
+    }
     if let Ok(entries) = std::fs::read_dir(&from) {
         for entry in entries.flatten() {
             let n = entry.file_name().to_string_lossy().into_owned();
-            if ["fig13_", "fig14_", "fig15_"]
-                .iter()
-                .any(|p| n.starts_with(p))
-                && n.ends_with(".png")
-            {
+            if is_field(&n) {
                 std::fs::copy(entry.path(), to.join(&n)).map_err(|e| werr(&to.join(&n), &e))?;
             }
         }
     }
+    // Each case's source: this study for the cases written now, the earlier record's for the
+    // others kept in the folder (a record may be written again from a study of some cases).
+    let written = crate::output::runinfo::now_utc();
+    let git_hash = crate::output::runinfo::git_hash();
+    let old: serde_json::Value = std::fs::read_to_string(record.join(RECORD_FILE))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    let mut sources = serde_json::Map::new();
+    let mut cases = Vec::new();
+    for name in CASES {
+        if !record.join(name).join("series.csv").is_file() {
+            continue;
+        }
+        cases.push(name);
+        let source = if kept.contains(&name) {
+            serde_json::json!({
+                "study": study.display().to_string(),
+                "written": written,
+                "git_hash": git_hash,
+            })
+        } else if let Some(s) = old["sources"].get(name) {
+            s.clone()
+        } else {
+            // A record from before the per-case sources: its study, when it lists the case.
+            let listed = old["cases"]
+                .as_array()
+                .is_some_and(|c| c.iter().any(|c| c == name));
+            match listed {
+                true => serde_json::json!({
+                    "study": old["study"],
+                    "written": old["written"],
+                    "git_hash": old["git_hash"],
+                }),
+                false => serde_json::json!({ "study": null }),
+            }
+        };
+        sources.insert(name.to_string(), source);
+    }
     let marker = serde_json::json!({
         "written_by": format!("fibersph {} paper --out {} --record {}", crate::VERSION, study.display(), record.display()),
-        "written": crate::output::runinfo::now_utc(),
-        "git_hash": crate::output::runinfo::git_hash(),
+        "written": written,
+        "git_hash": git_hash,
         "study": study.display().to_string(),
         "series_every_s": RECORD_EVERY,
-        "cases": kept,
+        "cases": cases,
+        "written_now": kept,
+        "sources": sources,
     });
     let path = record.join(RECORD_FILE);
     let text = serde_json::to_string_pretty(&marker).expect("json");
@@ -593,7 +650,7 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     if record {
         let _ = writeln!(
             s,
-            "This folder is a record of a study (`{RECORD_FILE}` says which): each case's \
+            "This folder is a record of a study (`{RECORD_FILE}` names each case's study, build and date): each case's \
              `case.toml`, `run.json`, `summary.json`, `series.csv` thinned to one row per {} ms \
              (values at their times, forces as means over the kept intervals), `ends.csv` (the \
              fiber ends at every row of the run, from which the modes and the swing are read) \

@@ -472,6 +472,105 @@ fn paper_interrupted_resumes_to_the_straight_result() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A record written again from a study of one of its cases: that case is replaced (its
+/// series, its sources in record.json, its flow-field PNGs: the new study's or none), the
+/// other is kept with its own source.
+#[test]
+fn a_record_written_again_from_part_of_a_study_keeps_the_other_cases() {
+    let dir = tmpdir("record_part");
+    let (first, second, rec) = (dir.join("first"), dir.join("second"), dir.join("record"));
+    synthetic_run(
+        &first.join("paper-flex-3.3"),
+        "paper-flex-3.3",
+        1.1,
+        30.0,
+        4.0 / 3.0,
+        1.2,
+    );
+    synthetic_run(
+        &first.join("paper-flex-8.0"),
+        "paper-flex-8.0",
+        1.6,
+        50.0,
+        4.0 / 3.0,
+        1.2,
+    );
+    synthetic_run(
+        &second.join("paper-flex-8.0"),
+        "paper-flex-8.0",
+        1.3,
+        50.0,
+        4.0 / 3.0,
+        1.5,
+    );
+    let record = |study: &std::path::Path| {
+        let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+            .args(["paper", "--out"])
+            .arg(study)
+            .arg("--record")
+            .arg(&rec)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(rec.join("record.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()
+    };
+    let one = record(&first);
+    assert_eq!(
+        one["cases"],
+        serde_json::json!(["paper-flex-3.3", "paper-flex-8.0"])
+    );
+    let series33 = std::fs::read_to_string(rec.join("paper-flex-3.3/series.csv")).unwrap();
+    // Flow fields of the first study's runs, as its snapshots would have given them.
+    let figs = rec.join("figures");
+    for f in [
+        "fig13_paper-flex-3_3_t1_00.png",
+        "fig15_paper-flex-8_0_t1_00.png",
+    ] {
+        std::fs::write(figs.join(f), b"png").unwrap();
+    }
+    let two = record(&second);
+    assert_eq!(
+        two["cases"],
+        serde_json::json!(["paper-flex-3.3", "paper-flex-8.0"]),
+        "{two}"
+    );
+    assert_eq!(two["written_now"], serde_json::json!(["paper-flex-8.0"]));
+    let study_of =
+        |v: &serde_json::Value, c: &str| v["sources"][c]["study"].as_str().map(PathBuf::from);
+    assert_eq!(
+        study_of(&two, "paper-flex-3.3"),
+        Some(first.clone()),
+        "{two}"
+    );
+    assert_eq!(
+        study_of(&two, "paper-flex-8.0"),
+        Some(second.clone()),
+        "{two}"
+    );
+    assert_eq!(
+        two["sources"]["paper-flex-3.3"],
+        one["sources"]["paper-flex-3.3"]
+    );
+    // The kept case is as it was; the rewritten one is the second run (to 1.5 s).
+    assert_eq!(
+        std::fs::read_to_string(rec.join("paper-flex-3.3/series.csv")).unwrap(),
+        series33
+    );
+    let table = std::fs::read_to_string(rec.join("paper_comparison.md")).unwrap();
+    assert!(table.contains("| paper-flex-8.0 | 1 | 1.500 |"), "{table}");
+    assert!(table.contains("| paper-flex-3.3 | 1 | 1.200 |"), "{table}");
+    assert!(figs.join("fig13_paper-flex-3_3_t1_00.png").is_file());
+    assert!(
+        !figs.join("fig15_paper-flex-8_0_t1_00.png").exists(),
+        "the replaced run's field"
+    );
+}
+
 /// `fibersph paper --record`: the record of a (synthetic) study is small, runs nothing, and
 /// tells what the study does: its table's caption rows and exponents as the study's, its
 /// series thinned with the impulse kept, the fiber's shapes only at the mode changes and the
