@@ -101,6 +101,11 @@ const FLAPPING: [(&str, f64); 3] = [
     ("paper-flex-8.0", 1.8),
 ];
 
+/// The velocities from which the paper's 5.0 and 8.0 cm fibers are closed [m/s] (Sec. III B:
+/// the drag coefficient nearly constant "after velocity of about 6.6 m/s for the fiber of
+/// length 5.0 cm and about 3.5 m/s for the fiber of length 8.0 cm").
+const CLOSED: [(&str, f64); 2] = [("paper-flex-5.0", 6.6), ("paper-flex-8.0", 3.5)];
+
 /// Analyses every case directory under `out` that has a `series.csv`, then writes the
 /// combined figures to `<out>/figures/` and `<out>/paper_comparison.md`. Returns the files
 /// written.
@@ -742,6 +747,57 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             show(|f| &f.drag)
         );
     }
+    // Above about 3 m/s the 5.0 and 8.0 cm fibers close and their drag goes as U² (Sec. III B,
+    // Figs. 11(c)-(d)); the drag coefficient is nearly constant once closed (Fig. 12).
+    for (name, u_closed) in CLOSED {
+        let Some(r) = runs.iter().find(|r| r.name == name) else {
+            continue;
+        };
+        let u = r.series.get("u_mean").unwrap_or(&[]);
+        let above = if r.report.u_last < 3.5 {
+            format!(
+                "not reached (the run reached u = {:.2} m/s)",
+                r.report.u_last
+            )
+        } else {
+            fmt_fit(&analysis::fit::power_law(
+                u,
+                &r.report.drag_per_length_smoothed,
+                3.0,
+                f64::INFINITY,
+            ))
+        };
+        let _ = writeln!(
+            s,
+            "| {name} | β above 3 m/s, D/L_y (Fig. 11: \"proportional to U²\") | 2 | {above} |"
+        );
+        let closed = r
+            .report
+            .modes
+            .iter()
+            .enumerate()
+            .find(|(_, m)| m.mode == analysis::modes::Mode::Closed);
+        let in_closed = match closed {
+            None => "no closed span".to_string(),
+            Some((k, m)) => {
+                let hi = r
+                    .report
+                    .modes
+                    .get(k + 1)
+                    .map_or(f64::INFINITY, |n| n.u_start);
+                fmt_fit(&analysis::fit::power_law(
+                    u,
+                    &r.report.drag_per_length_smoothed,
+                    m.u_start,
+                    hi,
+                ))
+            }
+        };
+        let _ = writeln!(
+            s,
+            "| {name} | β in the closed mode, D/L_y (C_D nearly constant from u ≈ {u_closed} m/s, Fig. 12) | 2 | {in_closed} |"
+        );
+    }
     let _ = writeln!(
         s,
         "\n## Events (Sec. III A)\n\n| case | event | paper [m/s] | ours |\n|---|---|---|---|"
@@ -760,6 +816,21 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
                 |m| format!("u = {:.2} m/s (t = {:.3} s)", m.u_start, m.t_start),
             );
         let _ = writeln!(s, "| {name} | flapping onset | {u_paper} | {ours} |");
+    }
+    for (name, u_paper) in CLOSED {
+        let Some(r) = runs.iter().find(|r| r.name == name) else {
+            continue;
+        };
+        let ours = r
+            .report
+            .modes
+            .iter()
+            .find(|m| m.mode == analysis::modes::Mode::Closed)
+            .map_or(
+                format!("not seen (run reached u = {:.2} m/s)", r.report.u_last),
+                |m| format!("u = {:.2} m/s (t = {:.3} s)", m.u_start, m.t_start),
+            );
+        let _ = writeln!(s, "| {name} | closed from | ≈ {u_paper} | {ours} |");
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
         let ours = r

@@ -472,6 +472,72 @@ fn paper_interrupted_resumes_to_the_straight_result() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The paper's U² drag above 3 m/s (Fig. 11(c)-(d)) and its closed mode, as the table reads
+/// them: a synthetic 8.0 cm run to 5 m/s with D ∝ U² gives β = 2 above 3 m/s; its ends never
+/// meet, so the closed mode is not seen; a run that stops below 3.5 m/s has not reached it.
+#[test]
+fn paper_table_reads_the_drag_above_3_m_s_and_the_closed_mode() {
+    let dir = tmpdir("above3");
+    synthetic_run(
+        &dir.join("paper-flex-8.0"),
+        "paper-flex-8.0",
+        2.0,
+        40.0,
+        2.0,
+        2.5,
+    );
+    synthetic_run(
+        &dir.join("paper-flex-5.0"),
+        "paper-flex-5.0",
+        1.2,
+        40.0,
+        2.0,
+        2.5,
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        .args(["paper", "--figures-only", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = std::fs::read_to_string(dir.join("paper_comparison.md")).unwrap();
+    let row = |start: &str| -> String {
+        table
+            .lines()
+            .find(|l| l.starts_with(start))
+            .unwrap_or("")
+            .to_string()
+    };
+    let above = row("| paper-flex-8.0 | β above 3 m/s");
+    let beta: f64 = above
+        .rsplit("| 2 | ")
+        .next()
+        .and_then(|v| v.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{table}"));
+    // 5 % noise on the drag over U = 3-5 m/s, smoothed: β within 0.05 of 2.
+    assert!((beta - 2.0).abs() < 0.05, "{above}");
+    assert!(above.contains("(U = 3.0"), "{above}");
+    assert!(
+        row("| paper-flex-8.0 | closed from | ≈ 3.5 | not seen (run reached u = 5.00 m/s)").len()
+            > 0,
+        "{table}"
+    );
+    assert!(
+        row("| paper-flex-8.0 | β in the closed mode").ends_with("| 2 | no closed span |"),
+        "{table}"
+    );
+    assert!(
+        row("| paper-flex-5.0 | β above 3 m/s")
+            .ends_with("| 2 | not reached (the run reached u = 3.00 m/s) |"),
+        "{table}"
+    );
+}
+
 /// A record written again from a study of one of its cases: that case is replaced (its
 /// series, its sources in record.json, its flow-field PNGs: the new study's or none), the
 /// other is kept with its own source.
