@@ -523,8 +523,8 @@ fn paper_table_reads_the_drag_above_3_m_s_and_the_closed_mode() {
     assert!((beta - 2.0).abs() < 0.05, "{above}");
     assert!(above.contains("(U = 3.0"), "{above}");
     assert!(
-        row("| paper-flex-8.0 | closed from | ≈ 3.5 | not seen (run reached u = 5.00 m/s)").len()
-            > 0,
+        !row("| paper-flex-8.0 | closed from | ≈ 3.5 | not seen (run reached u = 5.00 m/s)")
+            .is_empty(),
         "{table}"
     );
     assert!(
