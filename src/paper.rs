@@ -802,35 +802,35 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
         s,
         "\n## Events (Sec. III A)\n\n| case | event | paper [m/s] | ours |\n|---|---|---|---|"
     );
-    for (name, u_paper) in FLAPPING {
-        let Some(r) = runs.iter().find(|r| r.name == name) else {
-            continue;
-        };
-        let ours = r
-            .report
-            .modes
-            .iter()
-            .find(|m| m.mode == analysis::modes::Mode::Flapping)
-            .map_or(
-                format!("not seen (run reached u = {:.2} m/s)", r.report.u_last),
-                |m| format!("u = {:.2} m/s (t = {:.3} s)", m.u_start, m.t_start),
-            );
-        let _ = writeln!(s, "| {name} | flapping onset | {u_paper} | {ours} |");
-    }
-    for (name, u_paper) in CLOSED {
-        let Some(r) = runs.iter().find(|r| r.name == name) else {
-            continue;
-        };
-        let ours = r
-            .report
-            .modes
-            .iter()
-            .find(|m| m.mode == analysis::modes::Mode::Closed)
-            .map_or(
-                format!("not seen (run reached u = {:.2} m/s)", r.report.u_last),
-                |m| format!("u = {:.2} m/s (t = {:.3} s)", m.u_start, m.t_start),
-            );
-        let _ = writeln!(s, "| {name} | closed from | ≈ {u_paper} | {ours} |");
+    // The first span of a mode: its velocity and time, or how far the run got.
+    let first = |r: &CaseRun, mode: analysis::modes::Mode| {
+        r.report.modes.iter().find(|m| m.mode == mode).map_or(
+            format!("not seen (run reached u = {:.2} m/s)", r.report.u_last),
+            |m| format!("u = {:.2} m/s (t = {:.3} s)", m.u_start, m.t_start),
+        )
+    };
+    let events = FLAPPING
+        .iter()
+        .map(|&(n, u)| {
+            (
+                n,
+                "flapping onset",
+                format!("{u}"),
+                analysis::modes::Mode::Flapping,
+            )
+        })
+        .chain(CLOSED.iter().map(|&(n, u)| {
+            (
+                n,
+                "closed from",
+                format!("≈ {u}"),
+                analysis::modes::Mode::Closed,
+            )
+        }));
+    for (name, event, paper, mode) in events {
+        if let Some(r) = runs.iter().find(|r| r.name == name) {
+            let _ = writeln!(s, "| {name} | {event} | {paper} | {} |", first(r, mode));
+        }
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
         let ours = r
