@@ -771,27 +771,14 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             s,
             "| {name} | β above 3 m/s, D/L_y (Fig. 11: \"proportional to U²\") | 2 | {above} |"
         );
-        let closed = r
-            .report
-            .modes
-            .iter()
-            .enumerate()
-            .find(|(_, m)| m.mode == analysis::modes::Mode::Closed);
-        let in_closed = match closed {
+        let in_closed = match r.report.span_range(analysis::modes::Mode::Closed) {
             None => "no closed span".to_string(),
-            Some((k, m)) => {
-                let hi = r
-                    .report
-                    .modes
-                    .get(k + 1)
-                    .map_or(f64::INFINITY, |n| n.u_start);
-                fmt_fit(&analysis::fit::power_law(
-                    u,
-                    &r.report.drag_per_length_smoothed,
-                    m.u_start,
-                    hi,
-                ))
-            }
+            Some((lo, hi)) => fmt_fit(&analysis::fit::power_law(
+                u,
+                &r.report.drag_per_length_smoothed,
+                lo,
+                hi,
+            )),
         };
         let _ = writeln!(
             s,

@@ -324,15 +324,22 @@ impl Report {
     /// max(the mode's start, 0.2 m/s) to the next mode's start; `u` is the run's u_mean
     /// column. A fit is None with too few points; the whole is None without a U-shaped span.
     pub fn ushape_fit(&self, u: &[f64]) -> Option<UShapeFit> {
-        let spans = &self.modes;
-        let k = spans.iter().position(|m| m.mode == modes::Mode::UShape)?;
-        let lo = spans[k].u_start.max(0.2);
-        let hi = spans.get(k + 1).map_or(f64::INFINITY, |n| n.u_start);
+        let (start, hi) = self.span_range(modes::Mode::UShape)?;
+        let lo = start.max(0.2);
         Some(UShapeFit {
             range: (lo, hi),
             drag: fit::power_law(u, &self.drag_smoothed, lo, hi),
             per_length: fit::power_law(u, &self.drag_per_length_smoothed, lo, hi),
         })
+    }
+
+    /// The u_mean range [m/s] of the first span in `mode`: from its start to the next span's
+    /// start (infinite for the last span); None if the run never was in `mode`.
+    pub fn span_range(&self, mode: modes::Mode) -> Option<(f64, f64)> {
+        let spans = &self.modes;
+        let k = spans.iter().position(|m| m.mode == mode)?;
+        let hi = spans.get(k + 1).map_or(f64::INFINITY, |n| n.u_start);
+        Some((spans[k].u_start, hi))
     }
 
     /// What `fibersph analyze` prints of the run in `dir`: the samples, the fits, the
