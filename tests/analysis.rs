@@ -1,6 +1,9 @@
 //! `fibersph analyze` on a synthetic run directory: a U-shaped fiber whose drag follows
 //! D = α U^(4/3), which starts flapping at a known time, with vortex shedding in the lift.
 
+mod common;
+
+use common::{bin, succeeds};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -106,16 +109,7 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
     std::fs::write(dir.join("series.csv"), csv).unwrap();
     std::fs::write(dir.join("summary.json"), r#"{"t": 2.5, "from_run": true}"#).unwrap();
 
-    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .arg("analyze")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeds(bin().arg("analyze").arg(&dir));
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["from_run"], true, "the run's own keys are kept");
@@ -169,7 +163,7 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
         }
     }
     // Analysing again replaces the analysis and keeps the file valid.
-    let again = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+    let again = bin()
         .args(["analyze", "--smoothing-length", "0.02"])
         .arg(&dir)
         .output()
@@ -178,7 +172,7 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
     let s2: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s2["options"]["smoothing_length"], 0.02);
-    let bad = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+    let bad = bin()
         .args(["analyze", "--smoothing-length", "0"])
         .arg(&dir)
         .output()
@@ -195,7 +189,7 @@ fn analyze_recovers_exponent_modes_and_onset_of_a_synthetic_run() {
 fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
     let dir = tmpdir("paper");
     let run = || {
-        Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        bin()
             .args([
                 "paper",
                 "--quick",
@@ -263,17 +257,12 @@ fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
 fn paper_jobs_run_cases_side_by_side_with_the_same_results() {
     let dir = tmpdir("paper-jobs");
     let run = |sub: &str, extra: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-            .args(["paper", "--quick", "--t-end", "0.003", "--threads", "2"])
-            .args(extra)
-            .arg("--out")
-            .arg(dir.join(sub))
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let out = succeeds(
+            bin()
+                .args(["paper", "--quick", "--t-end", "0.003", "--threads", "2"])
+                .args(extra)
+                .arg("--out")
+                .arg(dir.join(sub)),
         );
         String::from_utf8_lossy(&out.stderr).to_string()
     };
@@ -332,16 +321,7 @@ fn paper_figures_only_reports_the_record_not_the_paper() {
         4.0 / 3.0,
         1.2,
     );
-    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .args(["paper", "--figures-only", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeds(bin().args(["paper", "--figures-only", "--out"]).arg(&dir));
     for case in fibersph::paper::CASES {
         assert!(
             !dir.join(case).join("checkpoint").exists()
@@ -399,7 +379,7 @@ fn paper_interrupted_resumes_to_the_straight_result() {
     let dir = tmpdir("paper-interrupted");
     let args = ["paper", "--quick", "--t-end", "0.006", "--threads", "1"];
     let first = fibersph::paper::CASES[0];
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+    let mut child = bin()
         .args(args)
         .arg("--out")
         .arg(&dir)
@@ -436,12 +416,7 @@ fn paper_interrupted_resumes_to_the_straight_result() {
         assert!(!dir.join(case).exists(), "{case} was started");
     }
 
-    let again = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .args(args)
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .unwrap();
+    let again = bin().args(args).arg("--out").arg(&dir).output().unwrap();
     let err = String::from_utf8_lossy(&again.stderr);
     assert!(again.status.success(), "{err}");
     assert!(
@@ -494,16 +469,7 @@ fn paper_table_reads_the_drag_above_3_m_s_and_the_closed_mode() {
         2.0,
         2.5,
     );
-    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .args(["paper", "--figures-only", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeds(bin().args(["paper", "--figures-only", "--out"]).arg(&dir));
     let table = std::fs::read_to_string(dir.join("paper_comparison.md")).unwrap();
     let row = |start: &str| -> String {
         table
@@ -570,17 +536,12 @@ fn a_record_written_again_from_part_of_a_study_keeps_the_other_cases() {
         1.5,
     );
     let record = |study: &std::path::Path| {
-        let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-            .args(["paper", "--out"])
-            .arg(study)
-            .arg("--record")
-            .arg(&rec)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        succeeds(
+            bin()
+                .args(["paper", "--out"])
+                .arg(study)
+                .arg("--record")
+                .arg(&rec),
         );
         let text = std::fs::read_to_string(rec.join("record.json")).unwrap();
         serde_json::from_str::<serde_json::Value>(&text).unwrap()
@@ -688,17 +649,12 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
                          {"t": 1.0, "step": 10, "git_hash": "bbb", "started": "y"}]}"#,
     )
     .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .args(["paper", "--out"])
-        .arg(&study)
-        .arg("--record")
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        bin()
+            .args(["paper", "--out"])
+            .arg(&study)
+            .arg("--record")
+            .arg(&rec),
     );
     assert!(rec.join("record.json").is_file());
     let table_study = std::fs::read_to_string(study.join("paper_comparison.md")).unwrap();
@@ -811,16 +767,7 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
             || rec.join("figures").join("fig02_u_mean.svg").is_file()
     );
     // Again from the record alone: the same table.
-    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
-        .args(["paper", "--figures-only", "--out"])
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeds(bin().args(["paper", "--figures-only", "--out"]).arg(&rec));
     assert_eq!(
         std::fs::read_to_string(rec.join("paper_comparison.md")).unwrap(),
         table_rec
@@ -829,7 +776,7 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
     // The control: without its ends.csv the record reads the 50 Hz flapping from its 10 ms
     // rows, and misses it.
     std::fs::remove_file(rec.join("paper-flex-8.0").join("ends.csv")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+    let out = bin()
         .args(["paper", "--figures-only", "--out"])
         .arg(&rec)
         .output()
@@ -839,7 +786,7 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
     assert!(!seq8(&thinned).contains("flapping from"), "{thinned}");
     // A record needs a study, and is not the study's own folder.
     for (from, to) in [(&rec.join("nothing"), &dir.join("r2")), (&study, &study)] {
-        let out = Command::new(env!("CARGO_BIN_EXE_fibersph"))
+        let out = bin()
             .args(["paper", "--out"])
             .arg(from)
             .arg("--record")

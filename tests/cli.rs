@@ -2,12 +2,9 @@
 
 mod common;
 
+use common::{bin, succeeds};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_fibersph"))
-}
 
 /// The arguments `base` followed by `extra`, owned.
 fn arguments(base: &[&str], extra: &[&str]) -> Vec<String> {
@@ -150,23 +147,18 @@ fn check_prints_derived_quantities() {
 #[test]
 fn run_writes_the_contract_files() {
     let dir = tmpdir("run");
-    let out = bin()
-        .args(["run", "channel", "--threads", "2", "--out"])
-        .arg(&dir)
-        .args([
-            "--set",
-            "domain.dx=2e-3",
-            "--set",
-            "time.t_end=0.005",
-            "--set",
-            "output.vtk_every=0.002",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        bin()
+            .args(["run", "channel", "--threads", "2", "--out"])
+            .arg(&dir)
+            .args([
+                "--set",
+                "domain.dx=2e-3",
+                "--set",
+                "time.t_end=0.005",
+                "--set",
+                "output.vtk_every=0.002",
+            ]),
     );
     for f in [
         "case.toml",
@@ -214,16 +206,7 @@ fn run_writes_the_contract_files() {
     assert_eq!(info["status"], "finished");
     assert_eq!(info["threads"], 2);
     // The effective case is complete and runs again as written.
-    let again = bin()
-        .arg("check")
-        .arg(dir.join("case.toml"))
-        .output()
-        .unwrap();
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
-    );
+    succeeds(bin().arg("check").arg(dir.join("case.toml")));
     // Snapshots at 0, 2, 4 ms and the end; the .pvd lists them all.
     let pvd = std::fs::read_to_string(dir.join("vtk/fluid.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 4, "{pvd}");
