@@ -591,6 +591,10 @@ pub struct Time {
     /// Key `time.force_number` of [`keys::KEYS`] (default, range, meaning).
     #[serde(default = "d::time_force_number")]
     pub force_number: f64,
+    /// Fiber sub-steps per time step [-].
+    /// Key `time.fiber_substeps` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::time_fiber_substeps")]
+    pub fiber_substeps: u32,
 }
 
 /// What is written and how often (intervals in simulated time).
@@ -727,6 +731,7 @@ mod d {
         time_cfl: f64 = "time.cfl";
         time_viscous_number: f64 = "time.viscous_number";
         time_force_number: f64 = "time.force_number";
+        time_fiber_substeps: u32 = "time.fiber_substeps";
         output_sample_every: f64 = "output.sample_every";
         output_vtk_every: f64 = "output.vtk_every";
         output_profile_bins: u32 = "output.profile_bins";
@@ -1281,6 +1286,13 @@ impl Case {
         c.within("time.cfl", t.cfl, 0.0, 1.0, true)?;
         c.within("time.viscous_number", t.viscous_number, 0.0, 1.0, true)?;
         c.within("time.force_number", t.force_number, 0.0, 1.0, true)?;
+        if !(1..=64).contains(&t.fiber_substeps) {
+            return Err(c.fail(
+                "time.fiber_substeps",
+                t.fiber_substeps,
+                "allowed range [1, 64] (a whole number of fiber sub-steps per time step)",
+            ));
+        }
         if let DtSetting::Fixed(dt) = t.dt {
             c.positive("time.dt", dt)?;
             let limit = crate::integrate::acoustic_limit(t.cfl, h, f.sound_speed, 0.0);
@@ -1499,12 +1511,12 @@ impl Case {
             }
         }
         if let DtSetting::Fixed(dt) = self.time.dt {
-            let limit = self.fiber_dt_limit();
+            let limit = self.fiber_step_limit();
             if dt > limit * (1.0 + 1e-9) {
                 return Err(c.fail(
                     "time.dt",
                     dt,
-                    format!("must be ≤ the fiber limit {limit:.3e} s (half the tension and bending stability limits), or \"auto\""),
+                    format!("must be ≤ the fiber limit {limit:.3e} s (half the tension and bending stability limits, times time.fiber_substeps = {}), or \"auto\"", self.time.fiber_substeps),
                 ));
             }
         }
@@ -1675,6 +1687,12 @@ impl Case {
                 0.5 * t.min(b)
             })
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The time-step limit the fibers set on the whole step [s]: [`Case::fiber_dt_limit`]
+    /// times `time.fiber_substeps` (each fiber sub-step within the fiber's own limit).
+    pub fn fiber_step_limit(&self) -> f64 {
+        self.fiber_dt_limit() * f64::from(self.time.fiber_substeps)
     }
 
     /// The effective case as TOML, every default filled in.
@@ -1917,6 +1935,45 @@ mod tests {
         assert_eq!(Fluid::default().density_diffusion, 0.1);
         // Something that does not parse gets nothing (the parse reports it).
         assert!(older_defaults("[fluid").is_empty());
+    }
+
+    /// `time.fiber_substeps` is a whole number in [1, 64]; with k sub-steps the fibers limit
+    /// the step at k × their own limit: a fixed dt between the two is refused with k = 1 and
+    /// taken with k = 2, and the 8.0 cm case at cfl 0.5 is set by the fiber with k = 1 and by
+    /// the sound speed with k = 2.
+    #[test]
+    fn fiber_substeps_scale_the_fibers_limit() {
+        let paper = |set: &[&str]| {
+            let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+            parse(builtin("paper-flex-8.0").unwrap(), "paper-flex-8.0", &set)
+        };
+        let one = paper(&[]).unwrap();
+        let limit = one.fiber_dt_limit();
+        assert_eq!(one.time.fiber_substeps, 1);
+        assert_eq!(one.fiber_step_limit(), limit);
+        for bad in ["0", "65"] {
+            let e = paper(&[&format!("time.fiber_substeps={bad}")])
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("time.fiber_substeps") && e.contains("[1, 64]"),
+                "{e}"
+            );
+        }
+        // cfl 0.9: a fixed dt of 1.5 × the fiber limit within the acoustic one.
+        let dt = format!("time.dt={:e}", 1.5 * limit);
+        let e = paper(&[&dt, "time.cfl=0.9"]).unwrap_err().to_string();
+        assert!(e.contains("time.dt") && e.contains("fiber limit"), "{e}");
+        let two = paper(&[&dt, "time.cfl=0.9", "time.fiber_substeps=2"]).unwrap();
+        assert_eq!(two.fiber_step_limit(), 2.0 * limit);
+        let cfl = |k: &str| {
+            paper(&["time.cfl=0.5", &format!("time.fiber_substeps={k}")])
+                .unwrap()
+                .derived()
+                .binding
+        };
+        assert_eq!(cfl("1"), DtLimit::Fiber);
+        assert_eq!(cfl("2"), DtLimit::Acoustic);
     }
 
     /// EA = "auto" of a paper case is 100 × half the largest body force (9.8 m/s², reached at

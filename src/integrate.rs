@@ -47,7 +47,8 @@ pub const CHUNK: usize = 1024;
 /// takes through a wall at y = 0 or `reflect` = H is reflected back (position and normal
 /// velocity). Returns how far the particles are from `origin`, the positions the pair list
 /// was built at with the periodic `shift` of its fluid ([`Moved`]); infinitely far when there
-/// is no list for these particles.
+/// is no list for these particles. With `fibers` false the fiber particles are left alone
+/// (their sub-stepped part of the step is [`crate::fiber::chains::Fibers::subcycle`]).
 pub fn kick_drift(
     p: &mut Particles,
     dt: f64,
@@ -55,6 +56,7 @@ pub fn kick_drift(
     reflect: Option<f64>,
     origin: (&[f64], &[f64]),
     shift: f64,
+    fibers: bool,
 ) -> Moved {
     let (x0, y0) = origin;
     let listed = x0.len() == p.x.len();
@@ -75,7 +77,7 @@ pub fn kick_drift(
             let mut m = Moved::NONE;
             let base = c * chunk;
             for k in 0..xs.len() {
-                if kinds[k] == Kind::Wall {
+                if kinds[k] == Kind::Wall || (!fibers && kinds[k] == Kind::Fiber) {
                     continue;
                 }
                 vxs[k] += 0.5 * dt * axs[k];
@@ -280,7 +282,7 @@ impl DtControl {
         Self {
             setting: case.time.dt,
             fluid: case.fluid.enabled,
-            fiber: case.fiber_dt_limit(),
+            fiber: case.fiber_step_limit(),
             cfl: case.time.cfl,
             viscous: case.time.viscous_number * case.h() * case.h()
                 / (case.fluid.viscosity / case.fluid.density),

@@ -696,14 +696,25 @@ impl Simulation {
         let reflect = self.case.fluid.enabled.then_some(self.case.domain.height);
         // 1. Kick to v^{n+1/2}, drift to x^{n+1}; how far the particles are from where the
         //    pair list was built.
-        let moved = integrate::kick_drift(
+        //    With fiber sub-steps the fibers take their own part of the step (the rest of
+        //    their force kicks ½Δt around k sub-steps of the elastic force alone).
+        let substeps = self.case.time.fiber_substeps;
+        let subcycle = substeps > 1 && !self.fibers.is_empty();
+        let mut moved = integrate::kick_drift(
             &mut self.particles,
             dt,
             length,
             reflect,
             self.pairs.origin(),
             self.pairs.shift(),
+            !subcycle,
         );
+        if subcycle {
+            let fibers =
+                self.fibers
+                    .subcycle(&mut self.particles, dt, substeps, self.pairs.origin());
+            moved = moved.join(fibers);
+        }
         self.t += dt;
         self.step += 1;
         // Without fluid there are no pair interactions: no neighbor search, no density.
@@ -717,6 +728,9 @@ impl Simulation {
         // 2. Density to ρ^{n+1} with v^{n+1/2} at mid-step positions (Eq. 9); then predict
         //    v* = v^{n+1/2} + ½Δt a^n for the velocity-dependent terms.
         self.density_pass(0.5 * dt);
+        if subcycle {
+            self.fibers.restore_end_velocities(&mut self.particles);
+        }
         lap(&mut t0, &mut self.times.density);
         integrate::advance_density(&mut self.particles, &self.density_rates, dt, rho0, c2, p0);
         if self.case.fluid.volume_correction_in_band {
@@ -737,6 +751,15 @@ impl Simulation {
             height: self.case.domain.height,
         };
         let porous = self.porous;
+        // With fiber sub-steps the fibers' elastic half-kick is done: the closing kick takes
+        // the rest a_S^{n+1} alone, and a^{n+1} is whole again after it.
+        if subcycle {
+            let rates = &mut self.rates;
+            self.fibers.for_each_elastic(|i, a| {
+                rates[i].ax -= a[0];
+                rates[i].ay -= a[1];
+            });
+        }
         let extremes = integrate::kick(
             &mut self.particles,
             &self.rates,
@@ -744,6 +767,15 @@ impl Simulation {
             porous.as_ref(),
             guards,
         );
+        if subcycle {
+            let (rates, p) = (&mut self.rates, &mut self.particles);
+            self.fibers.for_each_elastic(|i, a| {
+                rates[i].ax += a[0];
+                rates[i].ay += a[1];
+                p.ax[i] += a[0];
+                p.ay[i] += a[1];
+            });
+        }
         let integrate::Extremes { v2, a2 } = match extremes {
             Ok(e) => e,
             Err((i, breach)) => return Err(self.divergence(i, breach)),

@@ -637,3 +637,40 @@ fn the_fluid_fiber_pressure_is_the_fluids_around_each_fiber_particle() {
         "continuity: the fiber's mean pressure {mean} Pa"
     );
 }
+
+/// The demo's fiber drag averaged over its first `t_end` seconds [N/m] and u_mean at the end
+/// [m/s], with the `--set` overrides `extra`.
+fn demo_drag_and_speed(t_end: f64, extra: &[&str]) -> (f64, f64) {
+    let mut case = builtin("demo", extra);
+    case.time.t_end = t_end;
+    let mut sim = fibersph::sim::Simulation::new(&case);
+    let mut impulse = 0.0;
+    while sim.time() < t_end {
+        let dt = sim.dt();
+        sim.step().unwrap();
+        impulse += dt * sim.sample().drag.unwrap().x;
+    }
+    (impulse / sim.time(), sim.sample().u_mean)
+}
+
+/// Fiber sub-steps (`time.fiber_substeps`, multiple time stepping of the EBG forces with the
+/// fluid force held) at the same time step leave the coupled flow where one evaluation per
+/// step has it: over the demo's first 0.06 s the fiber's mean drag with k = 3 is that of
+/// k = 1 to 1e-5 and u_mean to 1e-6 (reached: 1.7e-8 and 6.5e-10; moving the fiber by
+/// 1e-9 m changes the drag over 0.05 s by 7e-8). The density pass must take the fiber
+/// particles' mean velocity over the step, (x^{n+1} − x^n)/Δt, as velocity Verlet's
+/// v^{n+½} is: with their end-of-sub-steps velocity instead the drag moves by 9.1e-4 and
+/// u_mean by 3.5e-5, and this test fails.
+#[test]
+fn fiber_substeps_keep_the_coupled_flow() {
+    let (d1, u1) = demo_drag_and_speed(0.06, &[]);
+    let (d3, u3) = demo_drag_and_speed(0.06, &["time.fiber_substeps=3"]);
+    eprintln!(
+        "demo to 0.06 s: drag {d1:.6} / {d3:.6} N/m ({:+.1e}), u_mean {u1:.8} / {u3:.8} m/s ({:+.1e})",
+        d3 / d1 - 1.0,
+        u3 / u1 - 1.0
+    );
+    assert!(d1 > 1.0, "the demo's fiber takes a drag by 0.06 s: {d1}");
+    assert!((d3 / d1 - 1.0).abs() < 1e-5, "drag {d1} / {d3}");
+    assert!((u3 / u1 - 1.0).abs() < 1e-6, "u_mean {u1} / {u3}");
+}

@@ -131,8 +131,12 @@ fn run_summary(case: &Case, tag: &str) -> serde_json::Value {
     let dir = std::env::temp_dir().join(format!("fibersph-fiber-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     run::run(case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
-    let s =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
+    };
+    let mut s = read("summary.json");
+    // The steps taken, from run.json.
+    s["steps"] = read("run.json")["steps"].clone();
     for f in [
         "fiber.csv",
         "vtk/fiber.pvd",
@@ -218,6 +222,39 @@ fn vibration_frequency_matches_euler_bernoulli() {
     );
     // Stretch stays below 1 % with EA from the paper's rule ("auto").
     assert!(s["max_stretch"].as_f64().unwrap() < 0.01);
+}
+
+/// Fiber sub-steps without fluid: a step of k sub-steps is k velocity-Verlet steps of the
+/// chain, so the vibration case with `time.fiber_substeps` = 4 and 16 takes 4 and 16 times
+/// fewer steps (each sub-step at the fiber's own limit) and vibrates at the frequency of one
+/// force evaluation per step to 1e-5 (reached 3e-7 and 6e-7; a 1 % error in the bending
+/// stiffness moves it by 0.5 %), its stretch within 1 %. A sub-stepped step that lost the
+/// elastic part of the acceleration between steps, or kicked it twice, moves the frequency
+/// by far more.
+#[test]
+fn fiber_substeps_keep_the_vibration() {
+    let one = run_summary(&builtin("vibration", &[]), "vib-k1");
+    let f1 = one["tip_frequency_hz"].as_f64().unwrap();
+    let steps1 = one["steps"].as_u64().unwrap();
+    for k in [4u64, 16] {
+        let set = format!("time.fiber_substeps={k}");
+        let s = run_summary(&builtin("vibration", &[&set]), &format!("vib-k{k}"));
+        let f = s["tip_frequency_hz"].as_f64().unwrap();
+        let steps = s["steps"].as_u64().unwrap();
+        eprintln!(
+            "vibration, {k} fiber sub-steps: f = {f:.6} Hz against {f1:.6} ({:+.1e}), {steps} steps against {steps1}",
+            f / f1 - 1.0
+        );
+        assert!(
+            (f / f1 - 1.0).abs() < 1e-5,
+            "k = {k}: f = {f} Hz, k = 1: {f1}"
+        );
+        assert!(
+            steps * k <= steps1 + k && steps * k + k >= steps1,
+            "k = {k}: {steps} steps, k = 1: {steps1}"
+        );
+        assert!(s["max_stretch"].as_f64().unwrap() < 0.01);
+    }
 }
 
 /// An undamped vibrating fiber keeps its energy within 0.5 % over 100 periods.

@@ -100,6 +100,32 @@ fn fiber_restart_is_bit_identical() {
     );
 }
 
+/// With fiber sub-steps in a fluid too: between steps the particles hold the whole
+/// acceleration and the sub-steps recompute the elastic part from the positions, so the
+/// checkpoint needs nothing more.
+#[test]
+fn substepped_fiber_restart_is_bit_identical() {
+    let case = builtin(
+        "demo",
+        &[
+            "time.t_end=0.004",
+            "time.fiber_substeps=3",
+            "output.vtk_every=2e-3",
+        ],
+    );
+    straight_vs_resumed(
+        &case,
+        421,
+        "substeps",
+        &[
+            "series.csv",
+            "fiber.csv",
+            "vtk/fiber.pvd",
+            "vtk/fluid_000001.vtp",
+        ],
+    );
+}
+
 #[test]
 fn resume_refuses_a_changed_case() {
     let case = builtin("vibration", &["time.t_end=0.002"]);

@@ -419,6 +419,16 @@ pub const KEYS: &[Key] = &[
         LeftOpen(0.0, 1.0),
         "Force number: dt ≤ force_number·√(h/|a|max).",
     ),
+    key(
+        "time.fiber_substeps",
+        "-",
+        Value("1"),
+        Depends("a whole number in [1, 64]"),
+        "Fiber sub-steps k per time step: the EBG forces (Eqs. 15–18 and the self-contact) \
+         advanced k times per step with the fluid force held (multiple time stepping), so that \
+         the fiber limits the step only at k × its own limit; 1 = one force evaluation per step, \
+         the paper's scheme.",
+    ),
     // [output]
     key(
         "output.sample_every",

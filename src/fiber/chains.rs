@@ -8,9 +8,11 @@
 //! the optional relaxation damping. Held particles get no acceleration.
 
 use super::{chain_energy, chain_forces, Elasticity};
+use crate::boundary::periodic::wrap;
 use crate::case::{Case, Constraint};
 use crate::fluid::rates::Rate;
 use crate::neighbors::min_image;
+use crate::neighbors::pairs::{displacement, Moved};
 use crate::particles::{Kind, Particles};
 
 /// One fiber.
@@ -40,10 +42,45 @@ pub struct Chain {
     /// The fluid's force F^D on each particle at the last evaluation [N/m] (zero without
     /// fluid); its sum is the fiber's drag.
     pub fluid: Vec<[f64; 2]>,
+    /// The elastic accelerations (T + F^B + self-contact)/m of each particle at the last
+    /// evaluation [m/s²], zero on held particles and tied as the total is: the part that
+    /// [`Fibers::subcycle`] advances on its own sub-steps.
+    pub elastic: Vec<[f64; 2]>,
+    /// [`Fibers::subcycle`]'s scratch: the positions at the start of the step (unwrapped,
+    /// chain order) and the velocities at the end of its sub-steps.
+    start: Vec<[f64; 2]>,
+    end_velocity: Vec<[f64; 2]>,
     x: Vec<f64>,
     y: Vec<f64>,
     fx: Vec<f64>,
     fy: Vec<f64>,
+}
+
+impl Chain {
+    /// [`Chain::elastic`] from the chain forces in `fx`, `fy`: divided by the mass, zero on
+    /// held particles, and the tie's two particles given the mean of their normal components
+    /// (the tie is linear, so the elastic and the other parts tied apart sum to the tied
+    /// total of [`Fibers::accelerations`]).
+    fn fill_elastic(&mut self) {
+        // Over `held`, not `ids`: [`Fibers::subcycle`] holds the ids aside meanwhile.
+        for k in 0..self.held.len() {
+            self.elastic[k] = if self.held[k] {
+                [0.0; 2]
+            } else {
+                [self.fx[k] / self.mass, self.fy[k] / self.mass]
+            };
+        }
+        if let Some([a, b]) = self.tied {
+            let normal = [-self.axis[1], self.axis[0]];
+            let an = |e: &[f64; 2]| e[0] * normal[0] + e[1] * normal[1];
+            let (na, nb) = (an(&self.elastic[a]), an(&self.elastic[b]));
+            let mean = 0.5 * (na + nb);
+            for (k, own) in [(a, na), (b, nb)] {
+                self.elastic[k][0] += (mean - own) * normal[0];
+                self.elastic[k][1] += (mean - own) * normal[1];
+            }
+        }
+    }
 }
 
 /// What a chain looks like now, relative to its rest position.
@@ -134,6 +171,9 @@ impl Fibers {
                 free_length: layout.free_length,
                 force: vec![[0.0; 2]; n],
                 fluid: vec![[0.0; 2]; n],
+                elastic: vec![[0.0; 2]; n],
+                start: vec![[0.0; 2]; n],
+                end_velocity: vec![[0.0; 2]; n],
                 x: vec![0.0; n],
                 y: vec![0.0; n],
                 fx: vec![0.0; n],
@@ -208,6 +248,7 @@ impl Fibers {
             self.gather(c, p, &mut x, &mut y);
             let ch = &mut self.chains[c];
             chain_forces(&x, &y, &ch.elasticity, &mut ch.fx, &mut ch.fy);
+            ch.fill_elastic();
             let n = ch.ids.len();
             for k in 0..n {
                 let i = self.slot[ch.ids[k] as usize] as usize;
@@ -252,6 +293,116 @@ impl Fibers {
             ch.y = y;
         }
         worst
+    }
+
+    /// Calls `f(storage index, elastic acceleration)` for every fiber particle, with
+    /// [`Chain::elastic`] of the last evaluation.
+    pub fn for_each_elastic(&self, mut f: impl FnMut(usize, [f64; 2])) {
+        for (c, ch) in self.chains.iter().enumerate() {
+            for k in 0..ch.ids.len() {
+                f(self.index(c, k), ch.elastic[k]);
+            }
+        }
+    }
+
+    /// The fibers' part of a time step `dt` with `k` sub-steps (multiple time stepping,
+    /// Tuckerman et al. 1992, "r-RESPA"; docs/method.md §4): with `p.ax`, `p.ay` of the fiber
+    /// particles holding the total acceleration a^n at x^n, the elastic part a_E (Eqs. 15–18
+    /// and the self-contact) is recomputed at x^n and taken out, the rest a_S (the fluid force
+    /// F^D/m, g, the loads, the damping) kicks ½Δt, and then k velocity-Verlet sub-steps of
+    /// Δt/k advance the particles under a_E alone (recomputed after each sub-drift). `p.ax`,
+    /// `p.ay` are left holding a_S^n, what the rest of the step (the predictor v* and the
+    /// closing kick with a_S^{n+1}) expects; [`Fibers::for_each_elastic`] puts a_E back after
+    /// it. With k = 1 this is velocity Verlet on the total force, the one-evaluation step.
+    ///
+    /// The density rate of the step (Eq. 9) takes each particle's velocity over the step at
+    /// the mid-step geometry: v^{n+½} = (x^{n+1} − x^n)/Δt for velocity Verlet, which a
+    /// sub-stepped fiber's end velocity is not. So the fiber particles are left moving at
+    /// their mean velocity over the step for the density pass, and
+    /// [`Fibers::restore_end_velocities`] gives them their own back after it.
+    /// Returns how far the fiber particles are from `origin`, the positions the pair list was
+    /// built at ([`Moved`]; nothing when `origin` is not this storage's).
+    pub fn subcycle(
+        &mut self,
+        p: &mut Particles,
+        dt: f64,
+        k: u32,
+        origin: (&[f64], &[f64]),
+    ) -> Moved {
+        let h = dt / f64::from(k);
+        for c in 0..self.chains.len() {
+            let (mut x, mut y) = (
+                std::mem::take(&mut self.chains[c].x),
+                std::mem::take(&mut self.chains[c].y),
+            );
+            self.gather(c, p, &mut x, &mut y);
+            let slot = &self.slot;
+            let length = self.length;
+            let ch = &mut self.chains[c];
+            // The ids out of the chain while its forces change (no copy: put back below).
+            let ids = std::mem::take(&mut ch.ids);
+            let n = ids.len();
+            let idx = |k: usize| slot[ids[k] as usize] as usize;
+            chain_forces(&x, &y, &ch.elasticity, &mut ch.fx, &mut ch.fy);
+            ch.fill_elastic();
+            for j in 0..n {
+                ch.start[j] = [x[j], y[j]];
+                let i = idx(j);
+                p.ax[i] -= ch.elastic[j][0];
+                p.ay[i] -= ch.elastic[j][1];
+                p.vx[i] += 0.5 * dt * p.ax[i];
+                p.vy[i] += 0.5 * dt * p.ay[i];
+            }
+            for _ in 0..k {
+                for j in 0..n {
+                    let i = idx(j);
+                    p.vx[i] += 0.5 * h * ch.elastic[j][0];
+                    p.vy[i] += 0.5 * h * ch.elastic[j][1];
+                    if !ch.held[j] {
+                        x[j] += h * p.vx[i];
+                        y[j] += h * p.vy[i];
+                        p.x[i] = wrap(x[j], length);
+                        p.y[i] = y[j];
+                    }
+                }
+                chain_forces(&x, &y, &ch.elasticity, &mut ch.fx, &mut ch.fy);
+                ch.fill_elastic();
+                for j in 0..n {
+                    let i = idx(j);
+                    p.vx[i] += 0.5 * h * ch.elastic[j][0];
+                    p.vy[i] += 0.5 * h * ch.elastic[j][1];
+                }
+            }
+            for j in 0..n {
+                let i = idx(j);
+                ch.end_velocity[j] = [p.vx[i], p.vy[i]];
+                p.vx[i] = (x[j] - ch.start[j][0]) / dt;
+                p.vy[i] = (y[j] - ch.start[j][1]) / dt;
+            }
+            ch.ids = ids;
+            ch.x = x;
+            ch.y = y;
+        }
+        let (x0, y0) = origin;
+        let mut moved = Moved::NONE;
+        if x0.len() == p.len() {
+            self.for_each_elastic(|i, _| {
+                let (dx, dy) = displacement(p.x[i], p.y[i], x0[i], y0[i], self.length);
+                moved.add_other(dx, dy);
+            });
+        }
+        moved
+    }
+
+    /// After the density pass of a sub-stepped step: the fiber particles' velocities at the
+    /// end of their sub-steps, in place of the mean velocity [`Fibers::subcycle`] left.
+    pub fn restore_end_velocities(&self, p: &mut Particles) {
+        for (c, ch) in self.chains.iter().enumerate() {
+            for k in 0..ch.ids.len() {
+                let i = self.index(c, k);
+                [p.vx[i], p.vy[i]] = ch.end_velocity[k];
+            }
+        }
     }
 
     /// Kinetic and elastic energy of all fibers [J per m of depth].
