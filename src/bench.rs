@@ -244,12 +244,19 @@ pub struct Projection {
     pub seconds: f64,
 }
 
-/// [`Projection`] of the paper's cases at `rate` [updates/s].
-pub fn paper_projection(rate: f64) -> Result<Projection, CaseError> {
+/// [`Projection`] of the paper's cases at `rate` [updates/s], with the `time.*` keys of the
+/// overrides `set` (`--set time.cfl=0.5 --set time.fiber_substeps=2` projects the study at
+/// that step; the other keys are the workload's own).
+pub fn paper_projection(rate: f64, set: &[String]) -> Result<Projection, CaseError> {
+    let time: Vec<String> = set
+        .iter()
+        .filter(|s| s.trim_start().starts_with("time."))
+        .cloned()
+        .collect();
     let cases = crate::paper::CASES
         .iter()
         .map(|name| {
-            let d = case::load(name, &[])?.case.derived();
+            let d = case::load(name, &time)?.case.derived();
             Ok((name.to_string(), d.n_fluid, d.steps_estimate))
         })
         .collect::<Result<Vec<_>, CaseError>>()?;
@@ -285,7 +292,7 @@ impl Projection {
 mod tests {
     #[test]
     fn the_projection_is_the_updates_over_the_rate() {
-        let p = super::paper_projection(2e7).unwrap();
+        let p = super::paper_projection(2e7, &[]).unwrap();
         assert_eq!(p.cases.len(), 4);
         let sum: f64 = p.cases.iter().map(|c| c.1 as f64 * c.2 as f64).sum();
         assert_eq!(p.updates, sum);
@@ -293,5 +300,29 @@ mod tests {
         // 36,000 fluid particles each; millions of steps to t = 4 s.
         assert!(p.cases.iter().all(|c| c.1 == 36_000 && c.2 > 1_000_000));
         assert!(p.text().contains("paper-flex-8.0"));
+        // The time keys of the overrides reach the cases, the others do not (dx): at cfl 0.5
+        // the fiber cuts the step back to its own limit (3.76e-6 s against 2.5e-6 s at cfl
+        // 0.25: 0.61 of the steps of the flexible cases), with two fiber sub-steps the sound
+        // speed sets it (0.50); the rigid fiber (every particle held) has no fiber limit.
+        let set = |v: &[&str]| -> Vec<String> { v.iter().map(|s| s.to_string()).collect() };
+        let cfl = super::paper_projection(2e7, &set(&["time.cfl=0.5"])).unwrap();
+        let sub = super::paper_projection(
+            2e7,
+            &set(&["time.cfl=0.5", "time.fiber_substeps=2", "domain.dx=2e-3"]),
+        )
+        .unwrap();
+        for ((base, cfl), sub) in p.cases.iter().zip(&cfl.cases).zip(&sub.cases) {
+            let (r1, r2) = (cfl.2 as f64 / base.2 as f64, sub.2 as f64 / base.2 as f64);
+            eprintln!(
+                "{}: steps × {r1:.3} at cfl 0.5, × {r2:.3} with 2 fiber sub-steps",
+                base.0
+            );
+            assert!(r2 > 0.45 && r2 < 0.55, "{}: {r2}", base.0);
+            if base.0.starts_with("paper-flex") {
+                assert!(r1 > 0.6 && r1 < 0.7, "{}: {r1}", base.0);
+            } else {
+                assert!((r1 - r2).abs() < 1e-3, "{}: {r1} {r2}", base.0);
+            }
+        }
     }
 }

@@ -233,7 +233,7 @@ pub fn bench(
     {
         print!(
             "{}",
-            bench::paper_projection(best.median.updates_per_s)?.text()
+            bench::paper_projection(best.median.updates_per_s, &set)?.text()
         );
     }
     Ok(0)
