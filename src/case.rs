@@ -1605,9 +1605,27 @@ impl Case {
         );
         out!("  Re = U H / nu    {:.4e}", d.reynolds);
         out!("  Mach = U / c     {:.4e}", d.mach);
+        let limit = |v: f64| {
+            if v.is_finite() {
+                format!("{v:.4e} s")
+            } else {
+                "none".to_string()
+            }
+        };
+        let fiber = if self.time.fiber_substeps > 1 {
+            format!(
+                "{} ({} sub-steps)",
+                limit(d.dt_fiber),
+                self.time.fiber_substeps
+            )
+        } else {
+            limit(d.dt_fiber)
+        };
         out!(
-            "  dt limits        acoustic {:.4e} s, viscous {:.4e} s, force {:.4e} s, fiber {:.4e} s",
-            d.dt_acoustic, d.dt_viscous, d.dt_force, d.dt_fiber
+            "  dt limits        acoustic {}, viscous {}, force {}, fiber {fiber}",
+            limit(d.dt_acoustic),
+            limit(d.dt_viscous),
+            limit(d.dt_force)
         );
         out!("  dt               {:.4e} s ({})", d.dt, d.binding.name());
         out!(

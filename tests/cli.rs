@@ -108,6 +108,21 @@ fn check_prints_derived_quantities() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("time.cfl"));
+    // The fiber's time-step limit: the chain's own (3.7646e-6 s for the 8.0 cm fiber),
+    // k times it with k fiber sub-steps, none for a rigid fiber (every particle held).
+    let limits = |args: &[&str]| -> String {
+        let out = succeeds(bin().arg("check").args(args));
+        let text = String::from_utf8(out.stdout).unwrap();
+        text.lines()
+            .find(|l| l.trim_start().starts_with("dt limits"))
+            .unwrap_or_else(|| panic!("no dt limits line: {text}"))
+            .to_string()
+    };
+    assert!(limits(&["paper-flex-8.0"]).ends_with("fiber 3.7646e-6 s"));
+    let two = limits(&["paper-flex-8.0", "--set", "time.fiber_substeps=2"]);
+    assert!(two.ends_with("fiber 7.5292e-6 s (2 sub-steps)"), "{two}");
+    let rigid = limits(&["paper-rigid-2.0"]);
+    assert!(rigid.ends_with("fiber none"), "{rigid}");
     // Which particles a fiber's constraint holds, and whether the fiber can turn about them:
     // "midpoint" is a pin for an odd count (5.0 cm: 51) and a clamp for an even one (3.3 cm:
     // 34), "midpoint-clamped" (the paper cases' since the pin and the clamp were compared at
