@@ -1048,7 +1048,120 @@ impl Simulation {
 
 #[cfg(test)]
 mod tests {
-    use super::reflect_at_walls;
+    use super::{reflect_at_walls, Simulation};
+
+    /// The vibration case (no fluid) with `set`: its simulation.
+    fn vibration(set: &[&str]) -> Simulation {
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        let case = crate::case::parse(
+            crate::case::builtin("vibration").unwrap(),
+            "vibration",
+            &set,
+        )
+        .unwrap();
+        Simulation::new(&case)
+    }
+
+    /// The largest difference in position [m] and velocity [m/s] over the particles.
+    fn apart(a: &Simulation, b: &Simulation) -> (f64, f64) {
+        let (p, q) = (&a.particles, &b.particles);
+        let mut d: (f64, f64) = (0.0, 0.0);
+        for i in 0..p.len() {
+            d.0 =
+                d.0.max((p.x[i] - q.x[i]).abs())
+                    .max((p.y[i] - q.y[i]).abs());
+            d.1 =
+                d.1.max((p.vx[i] - q.vx[i]).abs())
+                    .max((p.vy[i] - q.vy[i]).abs());
+        }
+        d
+    }
+
+    /// Fiber sub-steps against what they must reproduce exactly. Without a force besides the
+    /// chain's, k sub-steps of Δt/k are k velocity-Verlet steps of Δt/k: the vibrating fiber
+    /// with k = 4 at Δt = 1.6e-5 s and with k = 1 at 4e-6 s are at the same positions and
+    /// velocities after 0.8 ms (reached: equal positions, 1.4e-17 m/s; the fiber moves by
+    /// 5.2e-6 m over it; tolerance 1e-14 m, 1e-10 m/s; sub-kicks of 0.4 h instead of ½h are
+    /// 1e-6 m off). Under a uniform load a free fiber's centre moves as ½ (F/M) t² and its
+    /// momentum as F t whatever the chain does inside, which velocity Verlet keeps exactly,
+    /// and so must the split (the half-kicks of the rest around the sub-steps): reached
+    /// 2e-16 relative with k = 3, tolerance 1e-12; a whole-Δt kick of the rest gives 50 %.
+    #[test]
+    fn fiber_substeps_are_velocity_verlet_steps_of_the_chain() {
+        let mut one = vibration(&["time.dt=4e-6"]);
+        let mut four = vibration(&["time.dt=1.6e-5", "time.fiber_substeps=4"]);
+        let start = one.particles.clone();
+        for _ in 0..50 {
+            for _ in 0..4 {
+                one.step().unwrap();
+            }
+            four.step().unwrap();
+        }
+        let (dx, dv) = apart(&one, &four);
+        let moved = (0..start.len())
+            .map(|i| {
+                (one.particles.y[i] - start.y[i]).abs() + (one.particles.x[i] - start.x[i]).abs()
+            })
+            .fold(0.0, f64::max);
+        eprintln!("k = 4 against k = 1 at Δt/4: {dx:.1e} m, {dv:.1e} m/s; moved {moved:.1e} m");
+        assert!(moved > 1e-6, "the fiber moves: {moved}");
+        assert!(
+            dx < 1e-14 && dv < 1e-10,
+            "k = 4 against k = 1 at Δt/4: {dx} m, {dv} m/s"
+        );
+
+        // A uniform load on a free fiber: its centre of mass moves as ½ (F/M) t², its
+        // momentum grows as F t, whatever the chain does inside.
+        let set = [
+            "fiber.0.constraint=free",
+            "load.uniform=[0.5,-2.0]",
+            "time.dt=1.2e-5",
+            "time.fiber_substeps=3",
+        ];
+        let mut pushed = vibration(&set);
+        let fibers = pushed.fibers();
+        let ch = &fibers.chains[0];
+        let (m, n) = (ch.mass, ch.ids.len());
+        let force: [f64; 2] = ch
+            .load
+            .iter()
+            .fold([0.0; 2], |a, f| [a[0] + f[0], a[1] + f[1]]);
+        let cm = |s: &Simulation| {
+            let p = &s.particles;
+            let c = (0..p.len()).fold([0.0; 4], |a, i| {
+                [
+                    a[0] + p.x[i],
+                    a[1] + p.y[i],
+                    a[2] + m * p.vx[i],
+                    a[3] + m * p.vy[i],
+                ]
+            });
+            [c[0] / n as f64, c[1] / n as f64, c[2], c[3]]
+        };
+        let c0 = cm(&pushed);
+        for _ in 0..100 {
+            pushed.step().unwrap();
+        }
+        let (t, c) = (pushed.time(), cm(&pushed));
+        let mass = m * n as f64;
+        let want = [
+            c0[0] + 0.5 * force[0] / mass * t * t,
+            c0[1] + 0.5 * force[1] / mass * t * t,
+            force[0] * t,
+            force[1] * t,
+        ];
+        assert!(
+            (c[0] - c0[0]).abs() > 1e-9 && force[1] < 0.0,
+            "the load moves the fiber: {c:?} from {c0:?}"
+        );
+        eprintln!("centre and momentum {c:?}, exact {want:?}");
+        for k in 0..4 {
+            assert!(
+                (c[k] - want[k]).abs() < 1e-12 * (1.0 + want[k].abs()),
+                "with 3 fiber sub-steps, centre and momentum {c:?}, exact {want:?}"
+            );
+        }
+    }
 
     #[test]
     fn walls_reflect_a_crossing_particle() {
