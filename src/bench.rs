@@ -302,8 +302,7 @@ mod tests {
         assert!(p.text().contains("paper-flex-8.0"));
         // The time keys of the overrides reach the cases, the others do not (dx): at cfl 0.5
         // the fiber cuts the step back to its own limit (3.76e-6 s against 2.5e-6 s at cfl
-        // 0.25: 0.61 of the steps of the flexible cases), with two fiber sub-steps the sound
-        // speed sets it (0.50); the rigid fiber (every particle held) has no fiber limit.
+        // 0.25: 0.61 of the steps), with two fiber sub-steps the sound speed sets it (0.50).
         let set = |v: &[&str]| -> Vec<String> { v.iter().map(|s| s.to_string()).collect() };
         let cfl = super::paper_projection(2e7, &set(&["time.cfl=0.5"])).unwrap();
         let sub = super::paper_projection(
@@ -317,12 +316,8 @@ mod tests {
                 "{}: steps × {r1:.3} at cfl 0.5, × {r2:.3} with 2 fiber sub-steps",
                 base.0
             );
+            assert!(r1 > 0.6 && r1 < 0.7, "{}: {r1}", base.0);
             assert!(r2 > 0.45 && r2 < 0.55, "{}: {r2}", base.0);
-            if base.0.starts_with("paper-flex") {
-                assert!(r1 > 0.6 && r1 < 0.7, "{}: {r1}", base.0);
-            } else {
-                assert!((r1 - r2).abs() < 1e-3, "{}: {r1} {r2}", base.0);
-            }
         }
     }
 }

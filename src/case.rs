@@ -1697,11 +1697,10 @@ impl Case {
     }
 
     /// The time-step limit from the fibers [s]: half the smaller of the tension and bending
-    /// stability limits of velocity Verlet (∞ without fibers; a rigid fiber, every particle
-    /// held, has no elastic motion and sets none).
+    /// stability limits of velocity Verlet (∞ without fibers). A rigid fiber (every particle
+    /// held) has no elastic motion but keeps its limit: without fluid it is what sets the step.
     pub fn fiber_dt_limit(&self) -> f64 {
         (0..self.fiber.len())
-            .filter(|&i| self.fiber[i].constraint != Constraint::Rigid)
             .map(|i| {
                 let (t, b) = crate::fiber::stable_dt(&self.fiber_elasticity(i), self.fiber_mass(i));
                 0.5 * t.min(b)

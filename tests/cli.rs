@@ -109,7 +109,7 @@ fn check_prints_derived_quantities() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("time.cfl"));
     // The fiber's time-step limit: the chain's own (3.7646e-6 s for the 8.0 cm fiber),
-    // k times it with k fiber sub-steps, none for a rigid fiber (every particle held).
+    // k times it with k fiber sub-steps; without fluid the fluid's limits do not apply.
     let limits = |args: &[&str]| -> String {
         let out = succeeds(bin().arg("check").args(args));
         let text = String::from_utf8(out.stdout).unwrap();
@@ -121,8 +121,11 @@ fn check_prints_derived_quantities() {
     assert!(limits(&["paper-flex-8.0"]).ends_with("fiber 3.7646e-6 s"));
     let two = limits(&["paper-flex-8.0", "--set", "time.fiber_substeps=2"]);
     assert!(two.ends_with("fiber 7.5292e-6 s (2 sub-steps)"), "{two}");
-    let rigid = limits(&["paper-rigid-2.0"]);
-    assert!(rigid.ends_with("fiber none"), "{rigid}");
+    let vacuum = limits(&["vibration"]);
+    assert!(
+        vacuum.contains("acoustic none, viscous none, force none, fiber 4.7246e-6 s"),
+        "{vacuum}"
+    );
     // Which particles a fiber's constraint holds, and whether the fiber can turn about them:
     // "midpoint" is a pin for an odd count (5.0 cm: 51) and a clamp for an even one (3.3 cm:
     // 34), "midpoint-clamped" (the paper cases' since the pin and the clamp were compared at
