@@ -1086,3 +1086,43 @@ fn sweep_runs_a_grid_keeps_finished_cases_and_goes_on_past_a_divergence() {
     assert!(!figs.join("beta-fiber.0.ei.svg").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `FIBERSPH_ISA` caps the pair loops' instruction set: a run under `baseline` says so in its
+/// `run.json` and its `series.csv` is the uncapped run's to the last bit; a value that names
+/// no instruction set is warned about (naming the variable and the value) and caps nothing.
+#[test]
+fn fibersph_isa_caps_the_instruction_set_and_names_a_wrong_value() {
+    let run = |isa: Option<&str>, tag: &str| -> (PathBuf, String) {
+        let dir = tmpdir(&format!("isa-{tag}"));
+        let mut c = bin();
+        c.args(["run", "demo", "--threads", "1", "--out"])
+            .arg(&dir)
+            .args(["--set", "time.t_end=0.002", "--set", "output.vtk_every=0"]);
+        match isa {
+            Some(v) => c.env("FIBERSPH_ISA", v),
+            None => c.env_remove("FIBERSPH_ISA"),
+        };
+        let out = succeeds(&mut c);
+        (dir, String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let isa_of = |dir: &Path| -> String {
+        let info: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+        info["isa"].as_str().unwrap().to_string()
+    };
+    let (best, _) = run(None, "best");
+    let (base, _) = run(Some("baseline"), "baseline");
+    let (wrong, said) = run(Some("avx-2"), "wrong");
+    assert_eq!(isa_of(&base), "baseline");
+    assert_eq!(isa_of(&wrong), isa_of(&best));
+    assert!(
+        said.contains("FIBERSPH_ISA") && said.contains("\"avx-2\""),
+        "{said}"
+    );
+    let series = |d: &Path| std::fs::read(d.join("series.csv")).unwrap();
+    assert!(series(&best) == series(&base), "baseline and best differ");
+    assert!(series(&best).len() > 1000);
+    for d in [best, base, wrong] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}

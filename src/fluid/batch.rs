@@ -48,14 +48,22 @@ impl Isa {
     pub const BASELINE: Isa = Isa(Level::Baseline);
 
     /// The best instruction set this CPU has (detected once). The environment variable
-    /// `FIBERSPH_ISA=baseline|avx2` caps it (for comparisons; the results are the same).
+    /// `FIBERSPH_ISA=baseline|avx2|avx512` caps it (for comparisons; the results are the
+    /// same); another value is warned about and caps nothing.
     pub fn detected() -> Isa {
         static ISA: OnceLock<Isa> = OnceLock::new();
         *ISA.get_or_init(|| {
             let cap = match std::env::var("FIBERSPH_ISA").as_deref() {
                 Ok("baseline") => Level::Baseline,
                 Ok("avx2") => Level::Avx2,
-                _ => Level::Avx512,
+                Ok("avx512") | Err(_) => Level::Avx512,
+                Ok(other) => {
+                    tracing::warn!(
+                        "FIBERSPH_ISA = {other:?} is not one of baseline, avx2, avx512: \
+                         the best instruction set of this CPU is used"
+                    );
+                    Level::Avx512
+                }
             };
             let best = Isa::available().into_iter().last().unwrap_or(Isa::BASELINE);
             Isa(best.0.min(cap))
