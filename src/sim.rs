@@ -1088,27 +1088,43 @@ mod tests {
     /// 2e-16 relative with k = 3, tolerance 1e-12; a whole-Δt kick of the rest gives 50 %.
     #[test]
     fn fiber_substeps_are_velocity_verlet_steps_of_the_chain() {
-        let mut one = vibration(&["time.dt=4e-6"]);
-        let mut four = vibration(&["time.dt=1.6e-5", "time.fiber_substeps=4"]);
-        let start = one.particles.clone();
-        for _ in 0..50 {
-            for _ in 0..4 {
-                one.step().unwrap();
+        // The pin (51 particles, the centre held) and the clamp on a fiber at 60° (its
+        // neighbours tied too: the tie's mean of the normal components applies to the elastic
+        // part on its own; off the axes, so that a wrong normal is seen).
+        for held in [
+            "fiber.0.constraint=midpoint",
+            "fiber.0.constraint=midpoint-clamped",
+        ] {
+            let mut one = vibration(&["time.dt=4e-6", held, "fiber.0.angle=60"]);
+            let mut four = vibration(&[
+                "time.dt=1.6e-5",
+                "time.fiber_substeps=4",
+                held,
+                "fiber.0.angle=60",
+            ]);
+            let start = one.particles.clone();
+            for _ in 0..50 {
+                for _ in 0..4 {
+                    one.step().unwrap();
+                }
+                four.step().unwrap();
             }
-            four.step().unwrap();
+            let (dx, dv) = apart(&one, &four);
+            let moved = (0..start.len())
+                .map(|i| {
+                    (one.particles.y[i] - start.y[i]).abs()
+                        + (one.particles.x[i] - start.x[i]).abs()
+                })
+                .fold(0.0, f64::max);
+            eprintln!(
+                "{held}: k = 4 against k = 1 at Δt/4: {dx:.1e} m, {dv:.1e} m/s; moved {moved:.1e} m"
+            );
+            assert!(moved > 1e-6, "the fiber moves: {moved}");
+            assert!(
+                dx < 1e-14 && dv < 1e-10,
+                "{held}: k = 4 against k = 1 at Δt/4: {dx} m, {dv} m/s"
+            );
         }
-        let (dx, dv) = apart(&one, &four);
-        let moved = (0..start.len())
-            .map(|i| {
-                (one.particles.y[i] - start.y[i]).abs() + (one.particles.x[i] - start.x[i]).abs()
-            })
-            .fold(0.0, f64::max);
-        eprintln!("k = 4 against k = 1 at Δt/4: {dx:.1e} m, {dv:.1e} m/s; moved {moved:.1e} m");
-        assert!(moved > 1e-6, "the fiber moves: {moved}");
-        assert!(
-            dx < 1e-14 && dv < 1e-10,
-            "k = 4 against k = 1 at Δt/4: {dx} m, {dv} m/s"
-        );
 
         // A uniform load on a free fiber: its centre of mass moves as ½ (F/M) t², its
         // momentum grows as F t, whatever the chain does inside.
