@@ -58,9 +58,9 @@ pub struct Chain {
 
 impl Chain {
     /// [`Chain::elastic`] from the chain forces in `fx`, `fy`: divided by the mass, zero on
-    /// held particles, and the tie's two particles given the mean of their normal components
-    /// (the tie is linear, so the elastic and the other parts tied apart sum to the tied
-    /// total of [`Fibers::accelerations`]).
+    /// held particles, and the tie's two particles [`tie`]d (the tie is linear, so the
+    /// elastic and the other parts tied apart sum to the tied total of
+    /// [`Fibers::accelerations`]).
     fn fill_elastic(&mut self) {
         // Over `held`, not `ids`: [`Fibers::subcycle`] holds the ids aside meanwhile.
         for k in 0..self.held.len() {
@@ -71,16 +71,25 @@ impl Chain {
             };
         }
         if let Some([a, b]) = self.tied {
-            let normal = [-self.axis[1], self.axis[0]];
-            let an = |e: &[f64; 2]| e[0] * normal[0] + e[1] * normal[1];
-            let (na, nb) = (an(&self.elastic[a]), an(&self.elastic[b]));
-            let mean = 0.5 * (na + nb);
-            for (k, own) in [(a, na), (b, nb)] {
-                self.elastic[k][0] += (mean - own) * normal[0];
-                self.elastic[k][1] += (mean - own) * normal[1];
-            }
+            [self.elastic[a], self.elastic[b]] = tie(self.axis, [self.elastic[a], self.elastic[b]]);
         }
     }
+}
+
+/// The tie of two particles across the rest axis `axis`: both accelerations `pair` given the
+/// mean of their components normal to the axis, the components along it kept (equal masses:
+/// the pair's normal force is kept, its torque about the held centre goes to the support).
+fn tie(axis: [f64; 2], pair: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let normal = [-axis[1], axis[0]];
+    let an = |e: &[f64; 2]| e[0] * normal[0] + e[1] * normal[1];
+    let (na, nb) = (an(&pair[0]), an(&pair[1]));
+    let mean = 0.5 * (na + nb);
+    let mut out = pair;
+    for (e, own) in out.iter_mut().zip([na, nb]) {
+        e[0] += (mean - own) * normal[0];
+        e[1] += (mean - own) * normal[1];
+    }
+    out
 }
 
 /// What a chain looks like now, relative to its rest position.
@@ -273,21 +282,22 @@ impl Fibers {
                 }
             }
             if let Some([a, b]) = ch.tied {
-                // The tie: both get the mean of their accelerations normal to the rest axis
-                // (equal masses: the pair's normal force is kept, its torque about the held
-                // centre goes to the support).
-                let normal = [-ch.axis[1], ch.axis[0]];
                 let (ia, ib) = (
                     self.slot[ch.ids[a] as usize] as usize,
                     self.slot[ch.ids[b] as usize] as usize,
                 );
-                let an = |r: &Rate| r.ax * normal[0] + r.ay * normal[1];
-                let (na, nb) = (an(&rates[ia]), an(&rates[ib]));
-                let mean = 0.5 * (na + nb);
-                for (i, own) in [(ia, na), (ib, nb)] {
-                    rates[i].ax += (mean - own) * normal[0];
-                    rates[i].ay += (mean - own) * normal[1];
-                }
+                let [ta, tb] = tie(
+                    ch.axis,
+                    [[rates[ia].ax, rates[ia].ay], [rates[ib].ax, rates[ib].ay]],
+                );
+                rates[ia] = Rate {
+                    ax: ta[0],
+                    ay: ta[1],
+                };
+                rates[ib] = Rate {
+                    ax: tb[0],
+                    ay: tb[1],
+                };
             }
             ch.x = x;
             ch.y = y;
