@@ -632,6 +632,35 @@ fn fmt_fit(f: &Option<analysis::fit::PowerFit>) -> String {
     }
 }
 
+/// The flow velocities [m/s] at which the table gives the converted drag of Eq. (28).
+const EQ28_SPEEDS: [f64; 4] = [0.5, 1.0, 1.5, 2.0];
+
+/// Each flapping span of a run: its frequency and amplitude (half the peak-to-peak swing of an
+/// end's y, over the fiber's length) and the velocities it spans.
+fn flapping_spans(r: &CaseRun) -> String {
+    let modes = &r.report.modes;
+    let spans: Vec<String> = modes
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.mode == analysis::modes::Mode::Flapping)
+        .map(|(k, m)| {
+            let u_end = modes.get(k + 1).map_or(r.report.u_last, |n| n.u_start);
+            let f = m
+                .frequency_hz
+                .map_or("frequency not found".into(), |f| format!("{f:.1} Hz"));
+            let a = m.amplitude.map_or("amplitude not found".into(), |a| {
+                format!("{:.2} L", a / r.case.fiber[0].length)
+            });
+            format!("{f}, {a} (u = {:.2}–{u_end:.2} m/s)", m.u_start)
+        })
+        .collect();
+    if spans.is_empty() {
+        "no flapping span".into()
+    } else {
+        spans.join("; ")
+    }
+}
+
 fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# fibersph against Yang, Liu & Peng (2014)\n");
@@ -787,6 +816,44 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     }
     let _ = writeln!(
         s,
+        "\n## Converted drag, Eq. (28) (Fig. 9)\n\nD* = D δ/δ0 (δ0 = 1 m) per unit profile \
+         length, smoothed, at the first row where u_mean reaches U. The paper matched δ to \
+         Alben et al.'s soap-film data (δ = 2.1 µm rigid, 1.6 µm for 3.3 cm) and states only \
+         that the converted drag \"agree[s] very well\" with them; neither their points nor the \
+         paper's curve are given as numbers, so this is ours for a reader who has them.\n\n\
+         | case | δ [µm] | U [m/s] | D*/L_y [mN/m] | D/L_y [N/m², per unit depth] |\n|---|---|---|---|---|"
+    );
+    for r in runs
+        .iter()
+        .filter(|r| r.name == "paper-rigid-2.0" || r.name == "paper-flex-3.3")
+    {
+        let delta = r.report.drag.as_ref().map_or(1.6e-6, |d| d.thickness);
+        let (Some(u), Some(ly)) = (r.series.get("u_mean"), r.series.get("profile_length")) else {
+            continue;
+        };
+        for target in EQ28_SPEEDS {
+            let row = (0..u.len().min(r.report.drag_smoothed.len()))
+                .find(|&i| u[i] >= target && ly[i] > 0.0)
+                .map(|i| r.report.drag_smoothed[i] / ly[i]);
+            let _ = match row {
+                Some(d) => writeln!(
+                    s,
+                    "| {} | {:.1} | {target} | {:.3} | {d:.1} |",
+                    r.name,
+                    delta * 1e6,
+                    d * delta * 1e3
+                ),
+                None => writeln!(
+                    s,
+                    "| {} | {:.1} | {target} | not reached | |",
+                    r.name,
+                    delta * 1e6
+                ),
+            };
+        }
+    }
+    let _ = writeln!(
+        s,
         "\n## Events (Sec. III A)\n\n| case | event | paper [m/s] | ours |\n|---|---|---|---|"
     );
     // The first span of a mode: its velocity and time, or how far the run got.
@@ -848,6 +915,15 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             } else {
                 bins.join("; ")
             }
+        );
+    }
+    for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
+        let _ = writeln!(
+            s,
+            "| {} | flapping: frequency of the ends' y, amplitude (half peak-to-peak) / L, per span | \
+             not stated (Fig. 6(b): \"flap with large amplitude\") | {} |",
+            r.name,
+            flapping_spans(r)
         );
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {

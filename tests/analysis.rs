@@ -356,6 +356,20 @@ fn paper_figures_only_reports_the_record_not_the_paper() {
     };
     let rigid = beta("paper-rigid-2.0", "β, all U ≥ 0.2 m/s");
     assert!((rigid - 2.0).abs() < 0.02, "rigid β {rigid}");
+    // Eq. (28): the rigid run's D = 200 U² on a profile of 0.8 L = 16 mm, so at U = 1 m/s
+    // D/L_y = 12 500 N/m and D*/L_y = 12 500 × 2.1e-6 N/m = 26.25 mN/m (the first row at
+    // u ≥ 1 is at u = 1.0008; the 5 % noise, smoothed over 10 ms, leaves well under 1 %);
+    // the 3.3 cm run (u = 1.1 t to 1.2 s) never reaches 1.5 m/s.
+    let eq28 = table
+        .lines()
+        .find(|l| l.starts_with("| paper-rigid-2.0 | 2.1 | 1 | "))
+        .unwrap_or_else(|| panic!("no Eq. (28) row at 1 m/s in\n{table}"));
+    let converted: f64 = eq28.split('|').nth(4).unwrap().trim().parse().unwrap();
+    assert!((converted / 26.25 - 1.0).abs() < 0.01, "{eq28}");
+    assert!(
+        table.contains("| paper-flex-3.3 | 1.6 | 1.5 | not reached | |"),
+        "{table}"
+    );
     // The synthetic profile length is constant: the drag and the drag per unit profile
     // length have the same exponent.
     for case in ["paper-flex-3.3", "paper-flex-5.0", "paper-flex-8.0"] {
@@ -697,6 +711,19 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
     };
     let (modes_study, modes_rec) = (mode_rows(&table_study), mode_rows(&table_rec));
     assert_eq!(modes_study.len(), 4, "{table_study}");
+    // The 50 Hz flap of amplitude 0.15 L over its span, seen in the record as in the study
+    // (10 ms rows alone would see no flap at all); the frequency from the crossings of the
+    // ends' y, which the record keeps to 7 digits (study 50.0 Hz, record 49.9).
+    for t in [&table_study, &table_rec] {
+        let flap8 = t
+            .lines()
+            .find(|l| l.starts_with("| paper-flex-8.0 | flapping: frequency"))
+            .unwrap_or_else(|| panic!("no flapping row in\n{t}"));
+        let ours = flap8.rsplit('|').nth(1).unwrap().trim();
+        let hz: f64 = ours.split(' ').next().unwrap().parse().unwrap();
+        assert!((hz - 50.0).abs() < 0.25, "{flap8}");
+        assert!(ours.ends_with("Hz, 0.15 L (u = 0.90–1.92 m/s)"), "{flap8}");
+    }
     assert_eq!(modes_rec, modes_study, "{table_rec}");
     let seq8 = |t: &str| -> String {
         t.lines()
