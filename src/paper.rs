@@ -918,6 +918,30 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
         );
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
+        let bins: Vec<String> = r
+            .report
+            .end_swing
+            .iter()
+            .map(|b| {
+                format!(
+                    "{:.1}–{:.1}: {:.2}",
+                    b.u_from, b.u_to, b.min_gap_over_length
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {} | the ends' smallest distance / L per u_mean bin [m/s] (closed below 0.1) | \
+             \"the two ends of the fiber may combine together\" | {} |",
+            r.name,
+            if bins.is_empty() {
+                "no end points".to_string()
+            } else {
+                bins.join("; ")
+            }
+        );
+    }
+    for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
         let _ = writeln!(
             s,
             "| {} | flapping: frequency of the ends' y, amplitude (half peak-to-peak) / L, per span | \

@@ -705,12 +705,24 @@ fn paper_record_keeps_what_the_study_says_in_a_small_folder() {
     // The modes and the ends' swing are the study's: read from the ends at every row.
     let mode_rows = |t: &str| -> Vec<String> {
         t.lines()
-            .filter(|l| l.contains("| mode sequence |") || l.contains("the ends' swing"))
+            .filter(|l| {
+                l.contains("| mode sequence |")
+                    || l.contains("the ends' swing")
+                    || l.contains("the ends' smallest distance")
+            })
             .map(str::to_string)
             .collect()
     };
     let (modes_study, modes_rec) = (mode_rows(&table_study), mode_rows(&table_rec));
-    assert_eq!(modes_study.len(), 4, "{table_study}");
+    assert_eq!(modes_study.len(), 6, "{table_study}");
+    // The ends 0.8 L apart, then 0.8 L − 0.3 L sin(2π 50 t) from t = 0.6 s (u = 0.96 m/s).
+    assert!(
+        modes_rec.iter().any(
+            |l| l.starts_with("| paper-flex-8.0 | the ends' smallest distance")
+                && l.ends_with("| 0.0–0.5: 0.80; 0.5–1.0: 0.50; 1.0–1.5: 0.50; 1.5–2.0: 0.50 |")
+        ),
+        "{table_rec}"
+    );
     // The 50 Hz flap of amplitude 0.15 L over its span, seen in the record as in the study
     // (10 ms rows alone would see no flap at all); the frequency from the crossings of the
     // ends' y, which the record keeps to 7 digits (study 50.0 Hz, record 49.9).

@@ -230,26 +230,31 @@ pub struct SwingBin {
     /// The largest per-end peak-to-peak of y over the mode window, less its trend, over the
     /// fiber length [-] (the `flapping` criterion flaps above `flap_amplitude`, 0.2).
     pub swing_over_length: f64,
+    /// The smallest distance between the two ends over the bin, over the fiber length [-]
+    /// (the `closed` criterion closes below `closed_gap`, 0.1).
+    pub min_gap_over_length: f64,
 }
 
 /// The ends' swing of `ends` binned by u_mean ([`Report::end_swing`]).
 pub fn swing_by_velocity(ends: &[EndSample], length: f64, window: f64) -> Vec<SwingBin> {
-    // The largest swing per bin index ⌊u/SWING_BIN⌋, in the order of the bins.
-    let mut largest: std::collections::BTreeMap<u64, f64> = std::collections::BTreeMap::new();
+    // The largest swing and the smallest gap per bin index ⌊u/SWING_BIN⌋, in the order of
+    // the bins.
+    let mut bins: std::collections::BTreeMap<u64, (f64, f64)> = std::collections::BTreeMap::new();
     for (e, w) in ends.iter().zip(modes::swing(ends, window)) {
         if e.u.is_finite() && e.u >= 0.0 {
-            let v = largest
+            let gap = (e.end2.0 - e.end1.0).hypot(e.end2.1 - e.end1.1) / length;
+            let v = bins
                 .entry((e.u / SWING_BIN) as u64)
-                .or_insert(w / length);
-            *v = v.max(w / length);
+                .or_insert((w / length, gap));
+            *v = (v.0.max(w / length), v.1.min(gap));
         }
     }
-    largest
-        .into_iter()
-        .map(|(k, swing_over_length)| SwingBin {
+    bins.into_iter()
+        .map(|(k, (swing_over_length, min_gap_over_length))| SwingBin {
             u_from: k as f64 * SWING_BIN,
             u_to: (k + 1) as f64 * SWING_BIN,
             swing_over_length,
+            min_gap_over_length,
         })
         .collect()
 }
