@@ -473,3 +473,33 @@ impl Fibers {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::tie;
+
+    /// The tie written in the frame of its axis: each acceleration's component along the axis
+    /// kept, both normal components replaced by their mean; rotated back, the pair's sum is
+    /// kept. A general axis (30°) and pair, so that no component is zero by symmetry.
+    #[test]
+    fn tie_gives_both_the_mean_normal_and_keeps_the_axial_parts() {
+        let (s, c) = 30f64.to_radians().sin_cos();
+        let (a, b) = ([1.3, -0.4], [-0.7, 2.1]);
+        let along = |e: [f64; 2]| e[0] * c + e[1] * s;
+        let across = |e: [f64; 2]| -e[0] * s + e[1] * c;
+        let mean = 0.5 * (across(a) + across(b));
+        let back = |t: f64| [t * c - mean * s, t * s + mean * c];
+        let [ta, tb] = tie([c, s], [a, b]);
+        for (got, want) in [(ta, back(along(a))), (tb, back(along(b)))] {
+            for k in 0..2 {
+                assert!((got[k] - want[k]).abs() < 1e-15, "{got:?} against {want:?}");
+            }
+        }
+        for k in 0..2 {
+            assert!(
+                (ta[k] + tb[k] - a[k] - b[k]).abs() < 1e-15,
+                "sum {ta:?} + {tb:?}"
+            );
+        }
+    }
+}
