@@ -886,17 +886,28 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             let _ = writeln!(s, "| {name} | {event} | {paper} | {} |", first(r, mode));
         }
     }
-    for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
-        let ours = r
-            .report
-            .shedding_onset
-            .map_or("not detected".to_string(), |o| {
+    for r in runs {
+        let ours = r.report.shedding_onset.map_or(
+            "not detected (the lift's peak-to-peak over 50 ms below 0.25 of the drag)".to_string(),
+            |o| {
                 format!(
                     "u = {:.2} m/s (t = {:.3} s; lift criterion of `analyze`)",
                     o.u, o.t
                 )
-            });
-        let _ = writeln!(s, "| {} | vortex shedding onset | ≈ 1.5 | {ours} |", r.name);
+            },
+        );
+        // The paper: all three flexible fibers shed from about 1.5 m/s (Sec. III A); the
+        // rigid fiber's drag transition at 1.6-1.7 m/s "happens when vortex shedding appears".
+        let paper = if r.name == "paper-rigid-2.0" {
+            "≈ 1.6–1.7 (at the drag transition)"
+        } else {
+            "≈ 1.5"
+        };
+        let _ = writeln!(
+            s,
+            "| {} | vortex shedding onset | {paper} | {ours} |",
+            r.name
+        );
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
         let bins: Vec<String> = r

@@ -370,6 +370,18 @@ fn paper_figures_only_reports_the_record_not_the_paper() {
         table.contains("| paper-flex-3.3 | 1.6 | 1.5 | not reached | |"),
         "{table}"
     );
+    // The synthetic lift sets in at t = 1.0 s (u = 1.2 t on the rigid fiber); the lift
+    // smoothed over h_t = 10 ms (Eq. 26) crosses the criterion 11 ms before it.
+    let shed = table
+        .lines()
+        .find(|l| {
+            l.starts_with(
+                "| paper-rigid-2.0 | vortex shedding onset | ≈ 1.6–1.7 (at the drag transition) | u = ",
+            )
+        })
+        .unwrap_or_else(|| panic!("no rigid shedding row in\n{table}"));
+    let t_on: f64 = shed.split("(t = ").nth(1).unwrap()[..5].parse().unwrap();
+    assert!((t_on - 1.0).abs() < 0.02, "{shed}");
     // The synthetic profile length is constant: the drag and the drag per unit profile
     // length have the same exponent.
     for case in ["paper-flex-3.3", "paper-flex-5.0", "paper-flex-8.0"] {
