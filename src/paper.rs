@@ -977,6 +977,24 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     }
     let _ = writeln!(
         s,
+        "\n## Where ours differs, and where the evidence is\n\n\
+         Each case is one run; the spread of a pair of runs whose fiber is moved by 1e-9 m is 2 % in \
+         the drag (means over 50 ms) and 0.1 % in u_mean over 0.1–0.3 s for the 8.0 cm fiber at \
+         dx = 1 mm (docs/performance.md, \"Fiber sub-steps\"); over the whole 4 s it has not \
+         been measured. The sections named are those \
+         of the repository's docs/fluid-fidelity.md.\n\n\
+         * u_mean against the captions and the fibers' drag: the momentum budget of each caption \
+         interval, `python3 docs/scripts/caption_budget.py <case folder>` (\"What the captions say \
+         about the paper's drag\").\n\
+         * The walls' share of it: `fibersph validate channel` against the exact start-up flow \
+         (\"At the paper's resolution, dx = 1 mm\", \"A wall image from the wall's momentum balance\").\n\
+         * A short fiber's swing counted as flapping from the shedding onset, the rigid fiber's \
+         transition: \"The rigid 2.0 and the 3.3 cm cases from rest with the defaults, dx = 1 mm\".\n\
+         * The 5.0 cm fiber not closing, the drag above 3 m/s, the 8.0 cm run's blow where its ends \
+         meet: \"What remains\"; the held midpoint (a pin or a clamp): \"The held midpoint\"."
+    );
+    let _ = writeln!(
+        s,
         "\nFigures: `figures/` (fig02, fig06 shapes, fig07–fig12, and the vorticity fields fig13–fig15 at \
          the caption times reached; SVG with the CSV of each); per case: `<case>/figures/` \
          (fiber shapes of Fig. 6, smoothing, fits, lift, flow fields)."
