@@ -11,7 +11,8 @@ usage: fiber_events.py RUN_DIR LENGTH_M [--stride N] [--beta U0,U1]
 Prints, per 0.5 m/s of u_mean, the largest swing of an end over L (detrended peak-to-peak of
 end1_y or end2_y over 0.1 s, as `fibersph analyze` reads it), the exponent beta of D/L_y and
 of D over the range (least squares on 10 ms means), the mean drag within +-0.05 m/s of u =
-0.5, 1.0, ..., 3.0 m/s, the closest approach of the two ends from t = 1.6 s, and over 0.2 s
+0.5, 1.0, ..., 3.0 m/s, the closest approach of the two ends from t = 1.6 s, the lift's
+detrended RMS over each 0.1 s (and over the mean drag there), and over 0.2 s
 windows from t = 0.8 s the dominant frequencies (above 8 Hz, 5 Hz apart) of the lift drag_y
 and of end1_y with the Strouhal number f L_y / u.
 """
@@ -118,6 +119,20 @@ def main():
            zip(s["end1_x"], s["end2_x"], s["end1_y"], s["end2_y"], t) if ti >= 1.6]
     if sep:
         print(f"  ends' closest approach from t = 1.6 s: {min(sep) / length:.3f} L")
+
+    # The lift's growth: its detrended RMS over each 0.1 s, against the mean drag there.
+    rows = []
+    t0 = 0.0
+    while t0 + 0.1 <= t[-1] + 1e-9:
+        idx = [i for i in range(n) if t0 <= t[i] < t0 + 0.1]
+        if len(idx) >= 5:
+            r = detrended([t[i] for i in idx], [s["drag_y"][i] for i in idx])
+            rms = math.sqrt(sum(x * x for x in r) / len(r))
+            dm = sum(s["drag_x"][i] for i in idx) / len(idx)
+            um = sum(u[i] for i in idx) / len(idx)
+            rows.append(f"{t0:.1f} s, u {um:.2f}: {rms:.2f} N/m ({rms / dm:.3f})")
+        t0 += 0.1
+    print("  lift RMS per 0.1 s (over the mean drag):", "; ".join(rows))
 
     print("  window [s] | u [m/s] | f lift [Hz] | f end [Hz] | St on L_y")
     t0 = 0.8
