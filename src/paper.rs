@@ -909,48 +909,36 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             r.name
         );
     }
-    for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
-        let bins: Vec<String> = r
-            .report
-            .end_swing
-            .iter()
-            .map(|b| format!("{:.1}–{:.1}: {:.2}", b.u_from, b.u_to, b.swing_over_length))
-            .collect();
-        let _ = writeln!(
-            s,
-            "| {} | the ends' swing, largest peak-to-peak / L per u_mean bin [m/s] (flapping above 0.2) | \
-             \"swing slightly\" in the U shape, \"flap with large amplitude\" at the onset | {} |",
-            r.name,
-            if bins.is_empty() {
+    // Per u_mean bin of the ends' track: the swing (the flapping criterion) and the ends'
+    // smallest distance (the closed one).
+    type BinRow = (&'static str, &'static str, fn(&analysis::SwingBin) -> f64);
+    let per_bin: [BinRow; 2] = [
+        (
+            "the ends' swing, largest peak-to-peak / L per u_mean bin [m/s] (flapping above 0.2)",
+            "\"swing slightly\" in the U shape, \"flap with large amplitude\" at the onset",
+            |b| b.swing_over_length,
+        ),
+        (
+            "the ends' smallest distance / L per u_mean bin [m/s] (closed below 0.1)",
+            "\"the two ends of the fiber may combine together\"",
+            |b| b.min_gap_over_length,
+        ),
+    ];
+    for (quantity, paper, value) in per_bin {
+        for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
+            let bins: Vec<String> = r
+                .report
+                .end_swing
+                .iter()
+                .map(|b| format!("{:.1}–{:.1}: {:.2}", b.u_from, b.u_to, value(b)))
+                .collect();
+            let ours = if bins.is_empty() {
                 "no end points".to_string()
             } else {
                 bins.join("; ")
-            }
-        );
-    }
-    for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
-        let bins: Vec<String> = r
-            .report
-            .end_swing
-            .iter()
-            .map(|b| {
-                format!(
-                    "{:.1}–{:.1}: {:.2}",
-                    b.u_from, b.u_to, b.min_gap_over_length
-                )
-            })
-            .collect();
-        let _ = writeln!(
-            s,
-            "| {} | the ends' smallest distance / L per u_mean bin [m/s] (closed below 0.1) | \
-             \"the two ends of the fiber may combine together\" | {} |",
-            r.name,
-            if bins.is_empty() {
-                "no end points".to_string()
-            } else {
-                bins.join("; ")
-            }
-        );
+            };
+            let _ = writeln!(s, "| {} | {quantity} | {paper} | {ours} |", r.name);
+        }
     }
     for r in runs.iter().filter(|r| r.name.starts_with("paper-flex")) {
         let _ = writeln!(
