@@ -97,7 +97,7 @@ enum Command {
         /// Leave velocities below this out of the fits [m/s].
         #[arg(long, default_value_t = 0.2)]
         u_min: f64,
-        /// Breakpoint of the piecewise fit [m/s] (default: the largest jump of C_D).
+        /// Breakpoint of the piecewise fit [m/s] (default: the largest jump of C_D along the rising u_mean).
         #[arg(long)]
         u_break: Option<f64>,
         /// Converted thickness of Eq. (28) [m] (default 2.1e-6 rigid, 1.6e-6 flexible).

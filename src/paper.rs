@@ -697,6 +697,12 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     let _ = writeln!(s, "## Cases\n\n| case | dx [mm] | t reached [s] | u_mean at the end [m/s] | steps | wall time [h] | builds (git) | changed on resuming |\n|---|---|---|---|---|---|---|---|");
     for r in runs {
         let (steps, wall, builds) = run_summary(r.run.as_ref());
+        // The series' last step: `run.json` holds a running case's steps at its start only.
+        let steps = r
+            .series
+            .get("step")
+            .and_then(|s| s.last())
+            .map_or(steps, |n| format!("{n:.0}"));
         let _ = writeln!(
             s,
             "| {} | {} | {:.3} | {:.3} | {steps} | {wall} | {builds} | {} |",
@@ -743,7 +749,7 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             "| paper-rigid-2.0 | drag transition (breakpoint) | ≈ 1.7 m/s (text), 1.6 (caption) | {} |",
             d.u_break.map_or("none".into(), |b| format!(
                 "{b:.2} m/s ({})",
-                if d.u_break_detected { "largest jump of the smoothed C_D" } else { "given" }
+                if d.u_break_detected { "largest jump of the smoothed C_D along the rising u_mean" } else { "given" }
             ))
         );
         let _ = writeln!(

@@ -110,6 +110,24 @@ pub fn largest_jump(u: &[f64], c: &[f64], u_lo: f64, u_hi: f64, window: usize) -
     at
 }
 
+/// `c` where u is at its largest so far, NaN elsewhere (which [`largest_jump`] leaves out):
+/// a jump of the drag coefficient *with velocity* is read along the accelerating flow, not
+/// where u has levelled off and the coefficient swings with the shedding at one velocity.
+pub fn on_rising_velocity(u: &[f64], c: &[f64]) -> Vec<f64> {
+    let mut top = f64::NEG_INFINITY;
+    u.iter()
+        .zip(c)
+        .map(|(&ui, &ci)| {
+            if ui >= top {
+                top = ui;
+                ci
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
 /// Fits below and above the breakpoint `u_break` within [u_lo, u_hi].
 pub fn piecewise(
     u: &[f64],
@@ -127,6 +145,31 @@ pub fn piecewise(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// u rises to 2 m/s with a 30 % step of c at u = 1.2, then levels off near 2 m/s where c
+    /// swings by a factor 2: the jump along the rising velocity is the one at 1.2; over all
+    /// samples it is the plateau's.
+    #[test]
+    fn the_jump_is_read_on_the_rising_velocity() {
+        let mut u = Vec::new();
+        let mut c = Vec::new();
+        for i in 0..400 {
+            let ui = 0.3 + 1.7 * i as f64 / 399.0;
+            u.push(ui);
+            c.push(if ui < 1.2 { 1.0 } else { 1.3 });
+        }
+        for i in 0..400 {
+            u.push(2.0 - 0.01 * (i as f64 * 0.1).sin().abs());
+            c.push(if (i / 50) % 2 == 0 { 1.3 } else { 2.6 });
+        }
+        let all = largest_jump(&u, &c, 0.2, f64::INFINITY, 20).unwrap();
+        assert!(all > 1.95, "over all samples: {all}");
+        let rising = largest_jump(&u, &on_rising_velocity(&u, &c), 0.2, f64::INFINITY, 20).unwrap();
+        assert!(
+            (rising - 1.2).abs() < 0.01,
+            "on the rising velocity: {rising}"
+        );
+    }
 
     fn noise(seed: &mut u64) -> f64 {
         *seed = seed

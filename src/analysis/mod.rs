@@ -900,7 +900,13 @@ fn drag_analysis(
     let (u_break, detected) = match opt.u_break {
         Some(b) => (Some(b), false),
         None => (
-            fit::largest_jump(u, &cd, opt.u_min, f64::INFINITY, window),
+            fit::largest_jump(
+                u,
+                &fit::on_rising_velocity(u, &cd),
+                opt.u_min,
+                f64::INFINITY,
+                window,
+            ),
             true,
         ),
     };
