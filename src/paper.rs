@@ -247,9 +247,9 @@ fn analysed_figures_and_table(
     );
     for r in runs
         .iter()
-        .filter(|r| r.name == "paper-rigid-2.0" || r.name == "paper-flex-3.3")
+        .filter(|r| FIG9_CASES.contains(&r.name.as_str()))
     {
-        let delta = r.report.drag.as_ref().map_or(1.6e-6, |d| d.thickness);
+        let delta = converted_thickness(r);
         let (u, ly) = (r.series.col("u_mean")?, r.series.col("profile_length")?);
         let pts = (0..u.len())
             .filter(|&i| u[i] >= u_min)
@@ -632,6 +632,15 @@ fn fmt_fit(f: &Option<analysis::fit::PowerFit>) -> String {
     }
 }
 
+/// The cases of Fig. 9, whose drag the paper converts to a soap film by Eq. (28).
+const FIG9_CASES: [&str; 2] = ["paper-rigid-2.0", "paper-flex-3.3"];
+
+/// The film thickness δ [m] of Eq. (28) that the case's analysis used (the flexible fiber's
+/// 1.6 µm where it has no drag analysis).
+fn converted_thickness(r: &CaseRun) -> f64 {
+    r.report.drag.as_ref().map_or(1.6e-6, |d| d.thickness)
+}
+
 /// The flow velocities [m/s] at which the table gives the converted drag of Eq. (28).
 const EQ28_SPEEDS: [f64; 4] = [0.5, 1.0, 1.5, 2.0];
 
@@ -831,9 +840,9 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
     );
     for r in runs
         .iter()
-        .filter(|r| r.name == "paper-rigid-2.0" || r.name == "paper-flex-3.3")
+        .filter(|r| FIG9_CASES.contains(&r.name.as_str()))
     {
-        let delta = r.report.drag.as_ref().map_or(1.6e-6, |d| d.thickness);
+        let delta = converted_thickness(r);
         let (Some(u), Some(ly)) = (r.series.get("u_mean"), r.series.get("profile_length")) else {
             continue;
         };
