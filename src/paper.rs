@@ -902,8 +902,13 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
         }
     }
     for r in runs {
+        let c = r.report.options.shedding;
         let ours = r.report.shedding_onset.map_or(
-            "not detected (the lift's peak-to-peak over 50 ms below 0.25 of the drag)".to_string(),
+            format!(
+                "not detected (the lift's peak-to-peak over {:.0} ms below {} of the drag)",
+                c.window * 1e3,
+                c.fraction
+            ),
             |o| {
                 format!(
                     "u = {:.2} m/s (t = {:.3} s; lift criterion of `analyze`)",
