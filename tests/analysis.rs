@@ -281,6 +281,32 @@ fn paper_jobs_run_cases_side_by_side_with_the_same_results() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `fibersph paper --figures-only` and `--record` on a folder without a case fail naming it,
+/// and write nothing there (an empty table would read as a study with no results).
+#[test]
+fn paper_from_a_folder_without_a_study_says_so_and_writes_nothing() {
+    let dir = tmpdir("no-study");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    for extra in [vec!["--figures-only"], vec!["--record", "rec"]] {
+        let out = bin()
+            .current_dir(&dir)
+            .args(["paper", "--out", "empty"])
+            .args(&extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{extra:?}: {err}");
+        assert!(
+            err.contains("empty: no case of the study there") && err.contains("series.csv"),
+            "{extra:?}: {err}"
+        );
+    }
+    assert_eq!(std::fs::read_dir(&empty).unwrap().count(), 0);
+    assert!(!dir.join("rec").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `fibersph paper --figures-only` on a record of synthetic runs: nothing is run, and the
 /// table's "ours" column holds what those runs say (u_mean at the captions, the fitted
 /// exponents), not the paper's numbers.

@@ -304,15 +304,18 @@ pub fn paper(
     }
     let out = out
         .unwrap_or_else(|| PathBuf::from("runs").join(if quick { "paper-quick" } else { "paper" }));
-    if let Some(record) = record {
-        if !paper::CASES
+    // Neither the record nor the figures alone run anything: a folder without a case would
+    // give an empty table.
+    let no_study = || {
+        !paper::CASES
             .iter()
             .any(|n| out.join(n).join("series.csv").is_file())
-        {
-            bail!(
-                "{}: no case of the study there (a folder per case with its series.csv)",
-                out.display()
-            );
+    };
+    let what = "a folder per case with its series.csv, written by `fibersph paper --out DIR` \
+                or `--record`";
+    if let Some(record) = record {
+        if no_study() {
+            bail!("{}: no case of the study there ({what})", out.display());
         }
         let files = paper::write_record(&out, &record)?;
         println!("record of {} in {}:", out.display(), record.display());
@@ -324,6 +327,12 @@ pub fn paper(
     let threads = set_threads(threads)?;
     let mut set = paper::overrides(quick, t_end);
     set.extend(extra);
+    if figures_only && no_study() {
+        bail!(
+            "--figures-only: {}: no case of the study there to draw from ({what})",
+            out.display()
+        );
+    }
     if !figures_only {
         let interrupt = interrupt_flag();
         let cases: Vec<(String, PathBuf)> = paper::CASES
