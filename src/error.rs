@@ -14,8 +14,8 @@ pub enum Breach {
     CrossedWall { y: f64 },
     /// A particle left the band the neighbor search covers.
     LeftDomain { y: f64 },
-    /// A fiber segment stretched by more than 5 %.
-    FiberStretch { stretch: f64 },
+    /// A segment of fiber `fiber` (its index in the case) stretched by more than 5 %.
+    FiberStretch { stretch: f64, fiber: usize },
 }
 
 impl std::fmt::Display for Breach {
@@ -30,9 +30,9 @@ impl std::fmt::Display for Breach {
             }
             Breach::CrossedWall { y } => write!(f, "fluid particle crossed a wall (y = {y:.6e} m)"),
             Breach::LeftDomain { y } => write!(f, "particle left the domain (y = {y:.6e} m)"),
-            Breach::FiberStretch { stretch } => write!(
+            Breach::FiberStretch { stretch, fiber } => write!(
                 f,
-                "fiber segment stretched by {:.2} % (limit 5 %): raise the fiber's ea",
+                "a segment of fiber {fiber} stretched by {:.2} % (limit 5 %): raise fiber.{fiber}.ea",
                 100.0 * stretch
             ),
         }

@@ -712,9 +712,14 @@ fn comparison(runs: &[CaseRun], quick: bool, record: bool) -> String {
             .get("step")
             .and_then(|s| s.last())
             .map_or(steps, |n| format!("{n:.0}"));
+        // Where a case stopped short of its end, the table says why.
+        let stopped = match r.run.as_ref().and_then(|v| v["status"].as_str()) {
+            Some(st @ ("diverged" | "interrupted" | "running")) => format!(" ({st})"),
+            _ => String::new(),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {:.3} | {steps} | {wall} | {builds} | {} |",
+            "| {} | {} | {:.3}{stopped} | {:.3} | {steps} | {wall} | {builds} | {} |",
             r.name,
             r.case.domain.dx * 1e3,
             r.report.t_last,

@@ -88,14 +88,39 @@ impl RunReport {
 }
 
 /// Where to look after a divergence in the run directory `out_dir`: the blow-up snapshot,
-/// the last snapshot, the series.
+/// the last snapshot, the series; for a stretched fiber, the command that goes on from the
+/// last checkpoint with twice its EA (read from the run's `case.toml`). The run is
+/// deterministic, so resuming it unchanged would only diverge again at the same step.
 pub fn divergence_hint(out_dir: &Path, d: &crate::Divergence) -> String {
     let o = out_dir.display();
-    format!(
+    let mut hint = format!(
         "what was written is valid: open {o}/blowup_{}.vtp (the particles around particle {}) or \
          the last snapshot in {o}/vtk/fluid.pvd; rows up to the divergence are in {o}/series.csv",
         d.step, d.particle
-    )
+    );
+    if let crate::error::Breach::FiberStretch { fiber, .. } = d.breach {
+        let ea = std::fs::read_to_string(out_dir.join("case.toml"))
+            .ok()
+            .and_then(|t| case::parse_run_case(&t, "case.toml", &[]).ok())
+            .filter(|c| fiber < c.fiber.len())
+            .map(|c| c.fiber_ea(fiber));
+        let value = ea.map_or("<a larger EA, N per m>".to_string(), |v| {
+            format!("{}", 2.0 * v)
+        });
+        hint += &if checkpoint::exists(out_dir) {
+            format!(
+                "\nto go on with a stiffer fiber from the last checkpoint (the same run resumed \
+                 unchanged diverges again at the same step): fibersph resume {o} --set \
+                 fiber.{fiber}.ea={value}"
+            )
+        } else {
+            format!(
+                "\nno checkpoint was written before it diverged; to run it again with a stiffer \
+                 fiber: fibersph run {o}/case.toml --set fiber.{fiber}.ea={value} --out NEW_DIR"
+            )
+        };
+    }
+    hint
 }
 
 struct Writers {
@@ -416,6 +441,14 @@ pub fn resume_with(
         );
     }
     let case = case::parse_run_case(&text, &source_name, &[])?;
+    if !checkpoint::exists(dir) {
+        return Err(Error::Resume(format!(
+            "{}: no checkpoint there (the run stopped before it wrote one): run its case \
+             again, e.g. `fibersph run {}/case.toml --out NEW_DIR [--set KEY=VALUE]`",
+            dir.display(),
+            dir.display()
+        )));
+    }
     let (ck, path, fallback) = checkpoint::read_latest(dir)?;
     let stale = crate::output::remove_stale_temporaries(dir);
     if stale > 0 {

@@ -675,7 +675,14 @@ impl Simulation {
                 .accelerations(&self.particles, &mut self.rates, g);
             lap(&mut t0, &mut self.times.fiber);
             if stretch > MAX_STRETCH {
-                return Err(self.divergence(i, Breach::FiberStretch { stretch }));
+                let id = self.particles.id[i];
+                let fiber = self
+                    .fibers
+                    .chains
+                    .iter()
+                    .position(|c| c.ids.contains(&id))
+                    .unwrap_or(0);
+                return Err(self.divergence(i, Breach::FiberStretch { stretch, fiber }));
             }
         }
         Ok(())

@@ -250,6 +250,98 @@ fn paper_quick_runs_all_cases_and_writes_figures_and_table() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `fibersph paper` goes on past a case that diverges (a resumed deterministic run would
+/// only diverge again), writes the table as far as the study went with the stopped cases
+/// marked, exits 3, and tells for each the command to go on with a stiffer fiber; following
+/// it for one case, a second `paper` keeps that case and meets the others' divergences at
+/// the same steps.
+#[test]
+fn paper_goes_on_past_a_diverged_case_and_says_how_to_go_on() {
+    let dir = tmpdir("paper-diverged");
+    // A soft fiber pulled along its axis: the three flexible cases stretch past 5 % at
+    // t ≈ 2.7 ms, after the checkpoints at 1 and 2 ms; the rigid one holds.
+    let paper = || {
+        bin()
+            .args(["paper", "--quick", "--t-end", "0.003", "--threads", "1"])
+            .args(["--set", "fiber.0.ea=10", "--set", "load.uniform=[0,100]"])
+            .args([
+                "--set",
+                "output.vtk_every=0",
+                "--set",
+                "output.checkpoint_every=0.001",
+            ])
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap()
+    };
+    let steps_of = |err: &str| -> Vec<String> {
+        err.lines()
+            .filter(|l| l.contains("simulation diverged"))
+            .map(|l| {
+                l.split("step ")
+                    .nth(1)
+                    .unwrap()
+                    .split(',')
+                    .next()
+                    .unwrap()
+                    .to_string()
+            })
+            .collect()
+    };
+    let out = paper();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    let flex = ["paper-flex-3.3", "paper-flex-5.0", "paper-flex-8.0"];
+    for case in flex {
+        let d = dir.join(case);
+        assert!(
+            err.contains(&format!("{case}: error: simulation diverged at t = "))
+                && err.contains("a segment of fiber 0 stretched by")
+                && err.contains(&format!(
+                    "fibersph resume {} --set fiber.0.ea=20",
+                    d.display()
+                )),
+            "{case}: {err}"
+        );
+        let run: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("run.json")).unwrap()).unwrap();
+        assert_eq!(run["status"], "diverged", "{case}");
+    }
+    let first = steps_of(&err);
+    assert_eq!(first.len(), 3, "{err}");
+    assert!(err.contains("paper-flex-3.3, paper-flex-5.0, paper-flex-8.0 diverged"));
+    let table = std::fs::read_to_string(dir.join("paper_comparison.md")).unwrap();
+    assert!(
+        table.contains("| paper-rigid-2.0 | 2 | 0.003 | "),
+        "{table}"
+    );
+    for case in flex {
+        assert!(
+            table.contains(&format!("| {case} | 2 | 0.003 (diverged) | ")),
+            "{case}: {table}"
+        );
+    }
+    // Go on with the 3.3 cm fiber stiff enough to hold, then the study again.
+    succeeds(
+        bin()
+            .args(["resume", "--threads", "1", "--set", "fiber.0.ea=1000"])
+            .arg(dir.join("paper-flex-3.3")),
+    );
+    let out = paper();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert_eq!(err.matches("finished earlier, kept").count(), 2, "{err}");
+    assert_eq!(steps_of(&err), first[1..].to_vec(), "{err}");
+    let table = std::fs::read_to_string(dir.join("paper_comparison.md")).unwrap();
+    assert!(
+        table.contains("| paper-flex-3.3 | 2 | 0.003 | ")
+            && table.contains("from t = 0.002 s: fiber.0.ea=1000"),
+        "{table}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `fibersph paper --jobs 2`: the four cases two at a time, one thread each, give the same
 /// series to the last bit as one at a time on two threads (results do not depend on the
 /// thread count), and the figure set is written.

@@ -491,6 +491,26 @@ fn resume_falls_back_to_the_previous_checkpoint_and_still_matches() {
     std::fs::remove_dir_all(&straight).unwrap();
 }
 
+/// A run without a checkpoint (stopped before it wrote one) is refused with the command
+/// that runs its case again, not with a missing file's error.
+#[test]
+fn resume_without_a_checkpoint_says_to_run_the_case_again() {
+    use fibersph::output::checkpoint;
+    let case = builtin("vibration", &["time.t_end=0.002"]);
+    let dir = tmpdir("no-checkpoint");
+    run::run(&case, &RunConfig::new(dir.clone(), 1), &mut |_| {}).unwrap();
+    std::fs::remove_dir_all(checkpoint::dir_of(&dir)).unwrap();
+    let err = run::resume(&RunConfig::new(dir.clone(), 1), &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(&format!("{}: no checkpoint there", dir.display()))
+            && err.contains(&format!("fibersph run {}/case.toml --out", dir.display())),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A checkpoint written by another fibersph version, or in another format version, is
 /// refused (not skipped for the previous one), naming the file and both versions.
 #[test]

@@ -347,17 +347,45 @@ pub fn paper(
             );
         }
         let fresh = |i: usize| Ok(case::load(paper::CASES[i], &set)?.case);
-        // Interrupted or diverged: said so; stop (a rerun resumes).
-        if let Some(code) = run_study(&cases, jobs, threads, &interrupt, fresh)? {
-            return Ok(code);
+        // A diverged case does not stop the others (resumed unchanged it would only diverge
+        // again at the same step); an interruption stops the study (a rerun resumes).
+        let outcomes = study::run_each(&cases, jobs, threads, &interrupt, &Say, fresh)?;
+        let mut diverged = Vec::new();
+        for ((name, dir), o) in cases.iter().zip(outcomes) {
+            match o {
+                Some(study::Outcome::Stopped(e @ Error::Diverged(_))) => {
+                    eprint!("{name}: ");
+                    report(Err(e), dir)?;
+                    diverged.push(name.as_str());
+                }
+                Some(study::Outcome::Stopped(e)) => return report(Err(e), dir),
+                None => return Ok(130),
+                Some(_) => {}
+            }
+        }
+        if !diverged.is_empty() {
+            write_paper_outputs(&out, quick)?;
+            eprintln!(
+                "{} diverged; the figures and the table hold the study as far as it went \
+                 (its Cases rows say where each case stopped). Go on with each as its hint \
+                 says, then run `fibersph paper` again: finished cases are kept",
+                diverged.join(", ")
+            );
+            return Ok(3);
         }
     }
-    let files = paper::figures_and_table(&out, quick)?;
+    write_paper_outputs(&out, quick)?;
+    Ok(0)
+}
+
+/// The study's figures and `paper_comparison.md` from the case folders in `out`, listed.
+fn write_paper_outputs(out: &Path, quick: bool) -> Result<()> {
+    let files = fibersph::paper::figures_and_table(out, quick)?;
     println!("paper study in {}:", out.display());
     for f in files {
         println!("  {}", f.display());
     }
-    Ok(0)
+    Ok(())
 }
 
 /// `fibersph analyze`: the post-processing of a run directory.

@@ -156,11 +156,12 @@ fn run(
     })?;
     let mut diverged = 0;
     let mut interrupted = false;
-    for ((name, _), o) in chosen.iter().zip(&outcomes) {
+    for ((name, dir), o) in chosen.iter().zip(&outcomes) {
         match o {
             Some(Outcome::Stopped(Error::Diverged(d))) => {
                 diverged += 1;
                 eprintln!("{name}: diverged: {d}");
+                eprintln!("{}", fibersph::run::divergence_hint(dir, d));
             }
             Some(Outcome::Stopped(e)) => {
                 interrupted = true;

@@ -159,6 +159,12 @@ pub fn read_named(run_dir: &Path, name: &str) -> Result<(Checkpoint, PathBuf), C
     decode(&bytes, &path).map(|c| (c, path))
 }
 
+/// Whether `run_dir` has a checkpoint file to resume from (valid or not).
+pub fn exists(run_dir: &Path) -> bool {
+    let d = dir_of(run_dir);
+    d.join("state.ckpt").is_file() || d.join("prev.ckpt").is_file()
+}
+
 /// Reads the newest valid checkpoint of `run_dir`: `state.ckpt`, or `prev.ckpt` if that one
 /// is missing or damaged (the reason is returned alongside).
 pub fn read_latest(
