@@ -143,6 +143,29 @@ mod tests {
         assert_eq!(k.w(5.0 * k.h), 0.0);
     }
 
+    /// F(0) is the limit of F(r) = (dW/dr)/r as r → 0, −12 α_d/h² (finite: a pair at one
+    /// point, whose r_ab is zero, then has a zero gradient rather than NaN).
+    #[test]
+    fn grad_factor_at_zero_is_its_limit() {
+        for h in [1e-3, 0.7, 3.0] {
+            let k = CubicSpline::new(h);
+            let at0 = k.grad_factor(0.0);
+            // F(s h) = (α_d/h²)(−12 + 9 s) near 0; at s = 1e-4 the cancellation in dW/dr
+            // costs 1e-12, the slope 7.5e-5.
+            let near = k.grad_factor(1e-4 * h);
+            assert!(at0.is_finite(), "h = {h}: {at0}");
+            assert!(
+                (at0 - near).abs() <= 1e-4 * near.abs(),
+                "h = {h}: {at0} vs {near}"
+            );
+            let limit = -12.0 * 5.0 / (14.0 * PI * h.powi(4));
+            assert!(
+                (at0 - limit).abs() <= 1e-12 * limit.abs(),
+                "h = {h}: {at0} vs {limit}"
+            );
+        }
+    }
+
     proptest::proptest! {
         /// ∫W = 1, ∫x W = 0, ∫∇W = 0, ∫x ∂W/∂x = −1 (and ∫y ∂W/∂x = 0) for random h.
         #[test]
