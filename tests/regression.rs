@@ -178,7 +178,8 @@ fn demo_5mm_stays_within_the_nudge_spread_of_its_reference() {
 /// The guard lets through what is smaller than the spread it was set from (the fiber moved by
 /// 3e-10 m, a perturbation like that of a changed summation order, only larger), and is not
 /// blind: a 1 % error in the viscosity, or 1 % in the fiber's bending stiffness, takes the run
-/// far outside it (reached: 8e5 and 3e4 times the tolerance).
+/// far outside it (reached: 1.2e6 and 2.2e4 times the tolerance against the reference written
+/// with δ-SPH as the default).
 #[test]
 fn regression_guard_passes_a_smaller_nudge_and_catches_small_errors() {
     let reference = load_reference();

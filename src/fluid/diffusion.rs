@@ -134,6 +134,8 @@ mod tests {
         let h = 1e-3;
         let k = CubicSpline::new(h);
         let coef = coefficient(0.1, h, 100.0);
+        // 2δhc written out: δ = 0.1, h = 1 mm, c = 100 m/s.
+        assert!((coef - 2.0e-2).abs() < 1e-15, "{coef}");
         let rho = |i: i32, j: i32| if i == 0 && j == 0 { 1001.0 } else { 1000.0 };
         let m = 1e-3;
         let mut rates = std::collections::HashMap::new();
