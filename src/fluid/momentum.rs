@@ -49,14 +49,19 @@ pub(crate) mod tests {
     /// An example of a new term, written here and nowhere else: a pair damping
     /// F_a = γ m_a m_b (dW/dr / r) (u_a − u_b) (dW/dr < 0: it opposes the relative velocity).
     /// It reads the viscous velocity, so at a mirror wall its image is the viscous term's
-    /// (listed after it, it sees that rule's −v); its own rule adds nothing.
+    /// (listed after it, it sees that rule's −v); its own rule adds nothing. `INTERPARTICLE`
+    /// reports it in the slot of Eq. (13) instead of the viscous one.
     #[derive(Clone, Copy)]
-    struct Damping {
+    struct Damping<const INTERPARTICLE: bool> {
         gamma: f64,
     }
 
-    impl PairTerm for Damping {
-        const SLOT: Slot = Slot::Viscous;
+    impl<const INTERPARTICLE: bool> PairTerm for Damping<INTERPARTICLE> {
+        const SLOT: Slot = if INTERPARTICLE {
+            Slot::Interparticle
+        } else {
+            Slot::Viscous
+        };
         fn force(&self, p: &Pair, a: &Side, b: &Side) -> [f64; 2] {
             let c = self.gamma * p.mm * p.f;
             [c * (a.visc_vx - b.visc_vx), c * (a.visc_vy - b.visc_vy)]
@@ -165,12 +170,18 @@ pub(crate) mod tests {
     /// to every particle's acceleration is its own sum over the particle's neighbours and
     /// their mirror images (computed here by brute force: reached 3.5e-16 of the largest,
     /// tolerance 1e-12; without the images it is off by 40 % near the walls), and between
-    /// particles it conserves momentum (reached 5e-16 of m_a times the largest).
+    /// particles it conserves momentum (reached 5e-16 of m_a times the largest). The same in
+    /// the viscous slot and in Eq. (13)'s: the total counts each slot's both components (a
+    /// slot's x part subtracted instead of added fails it).
     #[test]
     fn a_new_term_composes_without_changing_the_loops() {
+        composes(Damping::<false> { gamma: 2e-3 });
+        composes(Damping::<true> { gamma: 2e-3 });
+    }
+
+    fn composes<T: PairTerm + Copy>(damping: T) {
         let (m, p, pairs) = lattice();
         let visc = Viscous::new(m.mu);
-        let damping = Damping { gamma: 2e-3 };
         let base = rates_with(&m, &(Pressure, visc), &p, &pairs);
         let with = rates_with(&m, &(Pressure, visc, damping), &p, &pairs);
         let walls = m.mirror.unwrap();

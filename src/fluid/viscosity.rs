@@ -75,11 +75,14 @@ mod tests {
         }
     }
 
+    /// Eq. (12)'s viscous term between two particles, a above b: its size written out, along
+    /// x and along y (either component's u_ab read as a sum fails it).
     #[test]
     fn viscosity_slows_the_faster_particle_by_morris_size() {
         let h = 1e-3;
         let k = CubicSpline::new(h);
-        let (a, b) = (side(1.0), side(0.0));
+        // u_ab = 1 m/s along x, b moving too (u_a + u_b would be 1.5).
+        let (a, b) = (side(1.25), side(0.25));
         let (dx, dy) = (0.0, 1e-3);
         let p = Pair::new(&k, 0.01 * h * h, &a, &b, dx, dy, dx * dx + dy * dy);
         let mu = 1e-3;
@@ -91,6 +94,15 @@ mod tests {
             "{f:?} {size}"
         );
         assert_eq!(f[1], 0.0);
+        // Along y, b moving too: against u_ab = 0.75 m/s, not u_a + u_b (1.25).
+        let (mut a, mut b) = (side(0.0), side(0.0));
+        a.visc_vy = 1.0;
+        b.visc_vy = 0.25;
+        let f = Viscous::new(mu).force(&p, &a, &b);
+        assert!(
+            f[0] == 0.0 && (f[1] + 0.75 * size).abs() < 1e-12 * size,
+            "{f:?} {size}"
+        );
     }
 
     #[test]
