@@ -30,6 +30,10 @@ mod tests {
         assert_eq!(wrap(0.41, 0.4), 0.41 - 0.4);
         assert_eq!(wrap(-0.01, 0.4), -0.01 + 0.4);
         assert_eq!(wrap(0.2, 0.4), 0.2);
+        // In range: x itself, to the bit (x − L + L is 0.09999999999999998 here).
+        assert_eq!(wrap(0.1, 0.4), 0.1);
+        // One period below: x + L, to the bit (through x − 2L it comes out 0.10000000000000009).
+        assert_eq!(wrap(-0.3, 0.4), -0.3 + 0.4);
         assert_eq!(wrap(0.4, 0.4), 0.0);
         let w = wrap(-1e-18, 0.4);
         assert!((0.0..0.4).contains(&w));
