@@ -511,6 +511,10 @@ pub struct CohesionCase {
     /// Key `cohesion.with_walls` of [`keys::KEYS`] (default, range, meaning).
     #[serde(default = "d::cohesion_with_walls")]
     pub with_walls: bool,
+    /// Whether fiber particles are partners of Eq. (13) (fluid–fiber and fiber–fiber pairs).
+    /// Key `cohesion.with_fibers` of [`keys::KEYS`] (default, range, meaning).
+    #[serde(default = "d::cohesion_with_fibers")]
+    pub with_fibers: bool,
 }
 
 /// The porous damping layer of Eqs. (23)–(25) (docs/method.md §2.8).
@@ -720,6 +724,7 @@ mod d {
         cohesion_strength: f64 = "cohesion.strength";
         cohesion_k: f64 = "cohesion.k";
         cohesion_with_walls: bool = "cohesion.with_walls";
+        cohesion_with_fibers: bool = "cohesion.with_fibers";
         porous_enabled: bool = "porous.enabled";
         porous_x_start: f64 = "porous.x_start";
         porous_thickness: f64 = "porous.thickness";

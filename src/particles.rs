@@ -41,7 +41,8 @@ pub struct Particles {
     pub p: Vec<f64>,
     pub mass: Vec<f64>,
     /// Factor on the interparticle force Eq. (13) for pairs with this particle as partner:
-    /// 1 for fluid, 1 or 0 for walls (case key `cohesion.with_walls`).
+    /// 1 for fluid, 1 or 0 for walls (case key `cohesion.with_walls`) and for fibers
+    /// (`cohesion.with_fibers`).
     pub cohesion: Vec<f64>,
     /// Rates from the last force evaluation (fluid only; zero for walls).
     pub ax: Vec<f64>,

@@ -1069,6 +1069,71 @@ mod tests {
         Simulation::new(&case)
     }
 
+    /// `cohesion.with_fibers`: Eq. (13) between the fluid and a fiber. The demo's fiber at rest
+    /// in its channel, 0.3 mm off the midline between two lattice columns (so that the sum
+    /// over its fluid neighbours is not zero by symmetry), the forces of one momentum pass at
+    /// the set-up positions. Without the key the drag's Eq. (13) part is exactly zero; with
+    /// it, that part is the sum of Eq. (13) over the fiber's fluid neighbours written out here
+    /// (reached 1.2e-15 relative; tolerance 1e-12), and the pressure and viscous parts do not
+    /// change (bit for bit).
+    #[test]
+    fn cohesion_with_fibers_is_eq13_between_fluid_and_fiber() {
+        let case = |with: bool| {
+            let set: Vec<String> = [
+                "body_force.g_x=0".to_string(),
+                "fiber.0.center=[0.1003,0.045]".to_string(),
+                format!("cohesion.with_fibers={with}"),
+            ]
+            .to_vec();
+            crate::case::parse(crate::case::builtin("demo").unwrap(), "demo", &set).unwrap()
+        };
+        let forces = |with: bool| {
+            let mut sim = Simulation::new(&case(with));
+            sim.momentum_pass((0.0, 0.0));
+            (sim.forces(), sim)
+        };
+        let (off, _) = forces(false);
+        let (on, sim) = forces(true);
+        assert_eq!(
+            off.drag.cohesion_x, 0.0,
+            "no Eq. (13) on the fiber by default"
+        );
+        assert_eq!(on.drag.pressure_x, off.drag.pressure_x);
+        assert_eq!(on.drag.viscous_x, off.drag.viscous_x);
+
+        let c = case(true);
+        let (kh, s) = (c.cohesion.k * c.h(), c.cohesion.strength);
+        let p = &sim.particles;
+        let mut want = [0.0f64; 2];
+        for a in (0..p.len()).filter(|&i| p.kind[i] == crate::particles::Kind::Fiber) {
+            for b in (0..p.len()).filter(|&i| p.kind[i] == crate::particles::Kind::Fluid) {
+                let (dx, dy) = (p.x[a] - p.x[b], p.y[a] - p.y[b]);
+                let r = dx.hypot(dy);
+                if r <= kh {
+                    let f = s
+                        * 0.5
+                        * (p.mass[a] + p.mass[b])
+                        * (1.5 * std::f64::consts::PI * r / kh).cos()
+                        / r;
+                    want[0] += f * dx;
+                    want[1] += f * dy;
+                }
+            }
+        }
+        eprintln!(
+            "Eq. (13) on the fiber: {:e} N/m along x (written out: {:e}); drag_y {:e} against {:e} without",
+            on.drag.cohesion_x, want[0], on.drag.y, off.drag.y
+        );
+        assert!(
+            want[0].abs() > 1e-6,
+            "the sum is not zero by symmetry: {}",
+            want[0]
+        );
+        assert!((on.drag.cohesion_x - want[0]).abs() <= 1e-12 * want[0].abs());
+        assert!((on.drag.x - off.drag.x - want[0]).abs() <= 1e-12 * want[0].abs());
+        assert!((on.drag.y - off.drag.y - want[1]).abs() <= 1e-12 * want[0].abs());
+    }
+
     /// The largest difference in position [m] and velocity [m/s] over the particles.
     fn apart(a: &Simulation, b: &Simulation) -> (f64, f64) {
         let (p, q) = (&a.particles, &b.particles);

@@ -340,6 +340,15 @@ pub const KEYS: &[Key] = &[
         "Whether wall particles and mirror images are partners of Eq. (13) for fluid \
          particles, so that the force is balanced next to a wall as in the bulk.",
     ),
+    key(
+        "cohesion.with_fibers",
+        "-",
+        Value("false"),
+        Bool,
+        "Whether fiber particles are partners of Eq. (13) too (fluid–fiber and fiber–fiber \
+         pairs: the paper's \"particle a due to particle b\" of any kind, which would hold the \
+         fluid to the fiber); false: between fluid particles and with the walls only.",
+    ),
     // [body_force]
     key(
         "body_force.g_x",

@@ -123,6 +123,8 @@ impl Fibers {
     /// Appends the particles of every `[[fiber]]` of `case` to `p` and returns the fibers.
     pub fn create(case: &Case, p: &mut Particles) -> Self {
         let rho0 = case.fluid.density;
+        // The fiber particles' factor on Eq. (13) (`cohesion.with_fibers`).
+        let cohesion = if case.cohesion.with_fibers { 1.0 } else { 0.0 };
         let mut chains = Vec::new();
         for (i, fc) in case.fiber.iter().enumerate() {
             let layout = fc.layout(case.domain.dx);
@@ -137,7 +139,7 @@ impl Fibers {
                     y,
                     mass,
                     rho0,
-                    0.0,
+                    cohesion,
                 );
             }
             let elasticity = case.fiber_elasticity(i);

@@ -7,6 +7,8 @@
 //! (`cohesion.with_walls`): by default fluid–fluid and fluid–wall pairs, so that wall particles
 //! continue the fluid lattice and a fluid particle next to a wall feels the same balanced
 //! neighbourhood as one in the bulk (the force is then zero at rest on the lattice).
+//! With `cohesion.with_fibers` the fiber particles are partners too (fluid–fiber and
+//! fiber–fiber pairs); by default they are not.
 //!
 //! cos(1.5π s), s = r/(kh) ≤ 1, is evaluated branch-free by a polynomial, so that the
 //! vectorised pair loops ([`crate::fluid::batch`]) can run it lane by lane: with t = πs/2 ∈
