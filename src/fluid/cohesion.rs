@@ -73,12 +73,11 @@ impl Cohesion {
         }
     }
 
-    /// Acceleration scalar on a due to b: the acceleration is `coef · r_ab` [m/s²], i.e.
-    /// F^I_ab / m_a with F^I_ab = s (m_a+m_b)/2 · cos(…) · r_ab/r; takes m_a + m_b, 1/m_a,
-    /// r and 1/r.
+    /// Force scalar on a due to b: F^I_ab = `coef · r_ab` [N per m of depth] with
+    /// coef = s (m_a+m_b)/2 · cos(1.5π r/(kh)) / r; takes m_a + m_b, r and 1/r.
     #[inline(always)]
-    pub fn accel_coef(&self, mass_sum: f64, inv_ma: f64, r: f64, inv_r: f64) -> f64 {
-        self.strength * 0.5 * mass_sum * inv_ma * self.shape(r) * inv_r
+    pub fn force_coef(&self, mass_sum: f64, r: f64, inv_r: f64) -> f64 {
+        self.strength * 0.5 * mass_sum * self.shape(r) * inv_r
     }
 }
 
@@ -88,7 +87,7 @@ impl PairTerm for Cohesion {
     /// F^I_ab scaled by the pair's factor (the product of its sides').
     #[inline(always)]
     fn force(&self, p: &Pair, a: &Side, b: &Side) -> [f64; 2] {
-        let c = self.accel_coef(a.mass + b.mass, 1.0, p.r, p.inv_r) * (a.cohesion * b.cohesion);
+        let c = self.force_coef(a.mass + b.mass, p.r, p.inv_r) * (a.cohesion * b.cohesion);
         [c * p.dx, c * p.dy]
     }
 
@@ -119,6 +118,67 @@ mod tests {
         assert!(worst < 5e-14, "max error {worst}");
         // Repulsive below kh/3, attractive between kh/3 and kh.
         assert!(c.shape(0.3 * kh) > 0.0 && c.shape(0.34 * kh) < 0.0);
+    }
+
+    fn side(mass: f64, cohesion: f64) -> Side {
+        Side {
+            mass,
+            inv_rho: 1e-3,
+            p_over_rho2: 0.0,
+            visc_vx: 0.0,
+            visc_vy: 0.0,
+            cohesion,
+        }
+    }
+
+    /// Eq. (13)'s size and sign between two particles of different masses and factors, off
+    /// the axes: F^I_ab = s (m_a+m_b)/2 · cos(1.5π r/(kh)) · r_ab/r times the product of the
+    /// factors (reached 2.6e-14 of the size, the polynomial's cos; tolerance 1e-13), repulsive at r = 0.2 kh, attractive
+    /// at 0.5 kh, b feeling the opposite; a factor 0 on either side switches the pair off.
+    #[test]
+    fn force_has_its_size_sign_and_the_sides_factors() {
+        let (s, kh) = (5.0, 4e-3);
+        let c = Cohesion::new(s, kh);
+        let k = crate::kernel::CubicSpline::new(2e-3);
+        let (a, b) = (side(1.0e-3, 1.0), side(3.0e-3, 0.5));
+        for frac in [0.2, 0.5, 0.9] {
+            let r = frac * kh;
+            let (dx, dy) = (r * 0.6, r * 0.8);
+            let pair = Pair::new(&k, 4e-8, &a, &b, dx, dy, dx * dx + dy * dy);
+            let f = c.force(&pair, &a, &b);
+            let size = s * 0.5 * (1.0e-3 + 3.0e-3) * (1.5 * PI * frac).cos() * 0.5;
+            let want = [size * 0.6, size * 0.8];
+            for q in 0..2 {
+                assert!(
+                    (f[q] - want[q]).abs() <= 1e-13 * size.abs(),
+                    "r = {frac} kh: {f:?} against {want:?}"
+                );
+            }
+            // Along r_ab (away from b) below kh/3, towards b above.
+            assert_eq!(f[0] > 0.0, frac < 1.0 / 3.0, "r = {frac} kh: {f:?}");
+            let back = Pair::new(&k, 4e-8, &b, &a, -dx, -dy, dx * dx + dy * dy);
+            let g = c.force(&back, &b, &a);
+            assert!((f[0] + g[0]).abs() <= 1e-18 && (f[1] + g[1]).abs() <= 1e-18);
+            assert_eq!(c.force(&pair, &a, &side(3.0e-3, 0.0)), [0.0, 0.0]);
+            assert_eq!(c.force(&pair, &side(1.0e-3, 0.0), &b), [0.0, 0.0]);
+        }
+    }
+
+    /// A mirror image carries the walls' factor, whatever its fluid particle's.
+    #[test]
+    fn image_carries_the_walls_factor() {
+        let c = Cohesion::new(5.0, 4e-3);
+        for walls_factor in [0.0, 1.0] {
+            let walls = MirrorWalls {
+                height: 0.09,
+                g_y: 0.0,
+                cohesion: walls_factor,
+                curvature: 0.0,
+            };
+            let mut img = side(1e-3, 1.0);
+            c.image(&mut img, 1e-3, &walls);
+            assert_eq!(img.cohesion, walls_factor);
+        }
     }
 
     #[test]
