@@ -11,7 +11,10 @@ At each time of `--at` (the paper's caption times by default) the script gives, 
 the group's mean and its range (max - min) in % of the mean, and each candidate's difference
 from the group's mean in %; a difference is marked `*` where the candidate lies outside the
 group's [min, max] by more than the range itself (the criterion of nudge_spread.py), that is,
-where the change moved the number by more than the flow's own spread. The quantities:
+where the change moved the number by more than the flow's own spread, and by at least the
+floor (`--floor`, 0.5 % by default; `--floor-end`, 0.01 L): before the wake sheds the nudged
+runs agree to rounding, so that any change of the scheme lies outside their band by its
+truncation error alone. The quantities:
 
 * u_mean at t (interpolated between rows) [m/s], beside the paper's value (`--paper`);
 * the fiber drag (drag_x) and the wall force (wall_force_x), each the mean over the
@@ -124,6 +127,10 @@ def main():
         help="the paper's u_mean at times, t:u comma-separated (default: the 3.3 cm case's "
         "captions); empty for none",
     )
+    ap.add_argument("--floor", type=float, default=0.5, help="smallest marked difference [%%]")
+    ap.add_argument(
+        "--floor-end", type=float, default=0.01, help="smallest marked end difference [L]"
+    )
     a = ap.parse_args()
     if len(a.group) < 2:
         ap.error("--group needs at least two runs: a spread of one run is zero")
@@ -182,8 +189,9 @@ def main():
                     continue
                 mean, lo, hi = s
                 rng = hi - lo
-                beyond = v < lo - rng or v > hi + rng
                 d = (v - mean) / L if q == "end" else 100.0 * (v - mean) / abs(mean)
+                floor = a.floor_end if q == "end" else a.floor
+                beyond = (v < lo - rng or v > hi + rng) and abs(d) >= floor
                 cells.append(f"{d:+.3f}{'*' if beyond else ''}" if q == "end" else f"{d:+.2f} %{'*' if beyond else ''}")
                 if beyond and abs(d) > abs(worst[n][q][0]):
                     worst[n][q] = (d, t)
