@@ -29,9 +29,11 @@ Each RUN is a run directory with `series.csv` and `case.toml`.
 """
 import argparse
 import csv
-import json
 import math
 import os
+
+from nudge_spread import length as fiber_length  # the fiber length from case.toml
+from nudge_spread import modes  # the mode changes from summary.json
 
 COLUMNS = {
     "u": "u_mean [m/s]",
@@ -53,18 +55,6 @@ def load(run):
                 continue
             rows.append((t, v))
     return rows
-
-
-def fiber_length(run):
-    with open(os.path.join(run, "case.toml")) as f:
-        in_fiber = False
-        for line in f:
-            s = line.strip()
-            if s.startswith("[[fiber]]"):
-                in_fiber = True
-            elif in_fiber and s.startswith("length"):
-                return float(s.split("=")[1].split("#")[0])
-    return float("nan")
 
 
 def at(rows, t, q):
@@ -97,18 +87,6 @@ def values(rows, t, window):
         "wall": window_mean(rows, t0, t, "wall"),
         "end": at(rows, t, "end"),
     }
-
-
-def modes(run):
-    try:
-        with open(os.path.join(run, "summary.json")) as f:
-            s = json.load(f)
-    except (OSError, ValueError):
-        return "no summary.json (run `fibersph analyze` on it)"
-    return ", ".join(
-        f"{m['mode']} from t = {m['t_start']:.3f} s, u = {m['u_start']:.2f} m/s"
-        for m in s.get("modes", [])
-    )
 
 
 def name(run):
