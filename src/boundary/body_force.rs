@@ -115,6 +115,17 @@ mod tests {
         assert_eq!(Schedule::Constant(-2.5).max_abs_ever(), 2.5);
     }
 
+    /// A table whose nodes are not at t = 0: the interpolation's offsets in t matter (the
+    /// paper's ramp starts at 0, where t − t0 and t + t0 agree). Reached exactly.
+    #[test]
+    fn interpolates_between_nodes_away_from_zero() {
+        let g = Schedule::Table(vec![[1.0, 2.0], [3.0, 6.0], [5.0, 0.0]]);
+        assert_eq!(g.at(2.0), 4.0);
+        assert_eq!(g.at(4.0), 3.0);
+        assert_eq!(g.at(0.5), 2.0);
+        assert_eq!(g.at(6.0), 0.0);
+    }
+
     #[test]
     fn bad_tables() {
         assert!(Schedule::Table(vec![]).check().is_err());
