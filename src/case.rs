@@ -517,6 +517,26 @@ pub struct CohesionCase {
     pub with_fibers: bool,
 }
 
+impl CohesionCase {
+    /// The Eq. (13) factor of a wall particle or mirror image: 1 with `with_walls`, else 0.
+    pub fn wall_factor(&self) -> f64 {
+        if self.with_walls {
+            1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// The Eq. (13) factor of a fiber particle: 1 with `with_fibers`, else 0.
+    pub fn fiber_factor(&self) -> f64 {
+        if self.with_fibers {
+            1.0
+        } else {
+            0.0
+        }
+    }
+}
+
 /// The porous damping layer of Eqs. (23)–(25) (docs/method.md §2.8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -257,7 +257,7 @@ impl Simulation {
                 p.push(Kind::Fluid, x, y, mass, rho0, 1.0);
             }
         }
-        let wall_coh = if case.cohesion.with_walls { 1.0 } else { 0.0 };
+        let wall_coh = case.cohesion.wall_factor();
         let rows = match case.walls.model {
             WallModel::Particles => case.walls.rows as usize,
             WallModel::Mirror => 0,
@@ -304,7 +304,7 @@ impl Simulation {
             model.mirror = Some(MirrorWalls {
                 height: case.domain.height,
                 g_y: case.body_force.g_y,
-                cohesion: if case.cohesion.with_walls { 1.0 } else { 0.0 },
+                cohesion: case.cohesion.wall_factor(),
                 curvature: 0.0,
             });
         }
@@ -1101,7 +1101,7 @@ mod tests {
         assert_eq!(on.drag.pressure_x, off.drag.pressure_x);
         assert_eq!(on.drag.viscous_x, off.drag.viscous_x);
 
-        let c = case(true);
+        let c = &sim.case;
         let (kh, s) = (c.cohesion.k * c.h(), c.cohesion.strength);
         let p = &sim.particles;
         let mut want = [0.0f64; 2];

@@ -123,8 +123,7 @@ impl Fibers {
     /// Appends the particles of every `[[fiber]]` of `case` to `p` and returns the fibers.
     pub fn create(case: &Case, p: &mut Particles) -> Self {
         let rho0 = case.fluid.density;
-        // The fiber particles' factor on Eq. (13) (`cohesion.with_fibers`).
-        let cohesion = if case.cohesion.with_fibers { 1.0 } else { 0.0 };
+        let cohesion = case.cohesion.fiber_factor();
         let mut chains = Vec::new();
         for (i, fc) in case.fiber.iter().enumerate() {
             let layout = fc.layout(case.domain.dx);
